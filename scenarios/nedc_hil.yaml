@@ -20,6 +20,7 @@ realtime:
   overrun: warn          # count | warn | abort
   abort_after: 20        # with overrun: abort, 20 late steps in a row end the run
   block_steps: 10        # 10 ms blocks to the recorder: its work never stalls the schedule
+  priority: 20           # SCHED_FIFO, as on a bench PC (root or CAP_SYS_NICE; else a warning)
 
 limits:
   dyno_torque: {signals: [bridge.dyno_torque_cmd], max: 1500.0}   # N*m, the dyno drive's limit

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -14,6 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import can
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 # The emulator and the bus server stand in for hardware, which runs on its own processors and is
@@ -131,3 +134,67 @@ class Listener:
 
     def of(self, frame_id: int) -> list[tuple[float, can.Message]]:
         return [(t, m) for t, m in self.frames if m.arbitration_id == frame_id]
+
+
+class MachineLatency:
+    """The wake-up latency this machine gives any 1 kHz loop, measured while a test runs.
+
+    ``cyclictest`` (Debian's rt-tests, the standard probe of a real-time Linux) runs one thread
+    per CPU at SCHED_FIFO 95, above the test bed, each waking every 1 ms and reporting how late
+    it woke. Its misses are the machine's (hypervisor, kernel): no user program avoids them.
+    Absent cyclictest, or without the right to a real-time priority, ``latencies`` stays empty.
+    """
+
+    def __init__(self, log: Path) -> None:
+        self.log = log
+        self.latencies: list[np.ndarray] = []  # per CPU, us, one per 1 ms cycle
+
+    def stalls(self, budget_us: float) -> int | None:
+        """Stalls on the worst CPU: runs of consecutive cycles that woke over ``budget_us`` late
+        (a 20 ms stall is one stall, though the cycles after it wake late as they catch up)."""
+        counts = self.stalls_per_cpu(budget_us)
+        return max(counts) if counts else None
+
+    def stalls_per_cpu(self, budget_us: float) -> list[int]:
+        counts = []
+        for lat in self.latencies:
+            late = lat > budget_us
+            counts.append(int(np.count_nonzero(late[1:] & ~late[:-1]) + late[0]))
+        return counts
+
+    def max_us(self) -> int | None:
+        return max(int(lat.max()) for lat in self.latencies) if self.latencies else None
+
+    def parse(self, text: str) -> None:
+        per_cpu: dict[int, list[int]] = {}
+        for line in text.splitlines():
+            parts = line.split(":")
+            if len(parts) == 3 and all(x.strip().isdigit() for x in parts):
+                per_cpu.setdefault(int(parts[0]), []).append(int(parts[2]))
+        self.latencies = [np.array(v, dtype=np.int64) for _, v in sorted(per_cpu.items())]
+
+
+@contextlib.contextmanager
+def machine_latency(log: Path) -> Iterator[MachineLatency]:
+    probe = MachineLatency(log)
+    exe = shutil.which("cyclictest")
+    if exe is None:
+        yield probe
+        return
+    with open(log, "w") as fh:
+        proc = subprocess.Popen(
+            [exe, "-S", "-d", "0", "-m", "-p", "95", "-i", "1000", "-v"],
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+        )
+    try:
+        yield probe
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        if proc.returncode == 0:
+            probe.parse(log.read_text())

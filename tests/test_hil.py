@@ -36,7 +36,7 @@ import pytest
 
 from canbridge import load_network
 
-from .hil import BIN, ROOT, Listener, can_server, emulator
+from .hil import BIN, ROOT, Listener, can_server, emulator, machine_latency
 from .test_integration import read_csv, run
 
 pytestmark = pytest.mark.hil
@@ -151,9 +151,10 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     assert offline["status"] == "ok"
     load_before = os.getloadavg()[0]
     steal_before = cpu_steal()
-    with can_server(tmp_path / "server.log") as channel, emulator(channel, tmp_path):
-        proc = orchestrate(hil_scenario, channel, tmp_path / "hil", "stop_time=60")
-        code, s = finish(proc, tmp_path / "hil", timeout=600)
+    with machine_latency(tmp_path / "cyclictest.log") as machine:
+        with can_server(tmp_path / "server.log") as channel, emulator(channel, tmp_path):
+            proc = orchestrate(hil_scenario, channel, tmp_path / "hil", "stop_time=60")
+            code, s = finish(proc, tmp_path / "hil", timeout=600)
     assert code == 0 and s["status"] == "ok", s["stderr"]
     rt = s["realtime"]
     a = read_csv(tmp_path / "offline" / "results.csv")
@@ -169,6 +170,9 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
         "emulator_realtime": emu["realtime"],
         "metrics": s["metrics"],
         "offline_metrics": offline["metrics"],
+        "machine_stalls": machine.stalls(1000.0 - rt["compute_p50_us"]),
+        "machine_stalls_per_cpu": machine.stalls_per_cpu(1000.0 - rt["compute_p50_us"]),
+        "machine_latency_max_us": machine.max_us(),
         "load_before": load_before,
         "cpu_steal_pct": cpu_steal_pct(steal_before, cpu_steal()),
         "load_after": os.getloadavg()[0],
@@ -184,17 +188,24 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     # Fig. 10's error (omega_cm vs omega_b) may grow by as much as the traces may differ
     hil_err = s["metrics"]["dyno_speed_error_max_rpm"]
     assert hil_err <= offline["metrics"]["dyno_speed_error_max_rpm"] + tol, report
-    # Overruns are 0 on an idle machine. On a shared VM whose other users keep every core busy
-    # (and whose hypervisor takes its share) the orchestrator, at normal priority, falls behind:
-    # the count then measures the machine, not the test bed, and is reported instead.
-    if load_before < 0.5:
+    # Overruns: 0 where the machine keeps real time. Where it does not (this VM: a C loop at
+    # SCHED_FIFO 95 on an idle machine wakes over 1 ms late 20-50 times a minute, up to 90 ms,
+    # docs/hil.md), every overrun must be one the machine imposed: no more overruns than the
+    # stalls cyclictest saw in the same minute on the worst CPU (a stall longer than the step's
+    # slack, 1 ms - compute_p50; both counted as events, a run of late steps or late cycles
+    # being one). Without cyclictest only an idle machine is held to 0.
+    stalls = report["machine_stalls"]
+    if stalls is not None:
+        assert rt["overrun_bursts"] <= stalls, report
+    elif load_before < 0.5:
         assert rt["overruns"] == 0, report
-    elif rt["overruns"]:
+    if rt["overruns"]:
         warnings.warn(
-            f"overruns not asserted: load {load_before:.1f} on {os.cpu_count()} cores, "
-            f"{report['cpu_steal_pct']} % CPU steal; {rt['overruns']} overruns, "
-            f"{rt['slipped_ms'] / 1000:.1f} s slipped, jitter p50/p99/max {rt['jitter_p50_us']}/"
-            f"{rt['jitter_p99_us']}/{rt['jitter_max_us']} us (results/hil_acceptance.json)",
+            f"{rt['overruns']} overruns ({stalls} machine stalls over the step's slack seen by "
+            f"cyclictest, max {report['machine_latency_max_us']} us; load {load_before:.1f}, "
+            f"{report['cpu_steal_pct']} % CPU steal), {rt['slipped_ms'] / 1000:.1f} s slipped, "
+            f"jitter p50/p99/max {rt['jitter_p50_us']}/{rt['jitter_p99_us']}/"
+            f"{rt['jitter_max_us']} us (results/hil_acceptance.json)",
             stacklevel=1,
         )
 

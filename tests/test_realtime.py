@@ -81,6 +81,17 @@ def test_a_stall_longer_than_a_step_slips_the_schedule() -> None:
     caught_up, _ = run(work, catch_up=True)
     # step 10, then the six steps that make up its 4.3 ms at 0.7 ms a step (hand-counted)
     assert caught_up.summary()["overruns"] == 7
+    assert caught_up.summary()["overrun_bursts"] == 1  # one stall, one burst
+    assert caught_up.summary()["jitter_max_step"] == 11  # the step after the stall
+    assert caught_up.summary()["compute_max_step"] == 10
+
+
+def test_separate_stalls_are_separate_bursts() -> None:
+    work = [300.0] * 60
+    work[10] = work[11] = 1500.0  # two late steps in a row: one burst
+    work[40] = 1500.0
+    s = run(work)[0].summary()
+    assert s["overruns"] == 3 and s["overrun_bursts"] == 2 and s["max_consecutive_overruns"] == 2
 
 
 def test_warn_prints_at_most_once_a_second_and_abort_ends_after_n_in_a_row() -> None:

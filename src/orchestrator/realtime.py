@@ -104,6 +104,7 @@ class Pacer:
         self.overruns = 0
         self.consecutive = 0
         self.max_consecutive = 0
+        self.bursts = 0  # runs of consecutive overruns: one late wake-up can cost several steps
         self._begin = 0
         self._cpu0 = 0.0
         self.cpu_s = 0.0  # CPU time of the process over the loop (all threads)
@@ -152,6 +153,8 @@ class Pacer:
             self.consecutive = 0
             return None
         self.overruns += 1
+        if self.consecutive == 0:
+            self.bursts += 1
         self.consecutive += 1
         if self.consecutive > self.max_consecutive:
             self.max_consecutive = self.consecutive
@@ -184,6 +187,9 @@ class Pacer:
             "cpu_per_step_us": round(self.cpu_s / self.steps * 1e6, 1) if self.steps else None,
             "compute_p99_us": pct(comp, 99),
             "compute_max_us": round(float(comp.max()), 1) if n else None,
+            "jitter_max_step": int(first + 1 + np.argmax(jit)) if len(jit) else None,
+            "compute_max_step": int(first + np.argmax(comp)) if len(comp) else None,
+            "overrun_bursts": self.bursts,
             "max_consecutive_overruns": self.max_consecutive,
             "slipped_ms": round(self.slipped_ns / 1e6, 3),
             "steps": self.steps,
