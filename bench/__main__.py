@@ -115,19 +115,17 @@ def run_nedc(launcher: Launcher, repeats: int, stop: float | None) -> tuple[dict
     return info, series["orchestrator"]
 
 
-def run_memory(
-    launcher: Launcher, full: Series | None, full_sim_s: float, stops: list[float]
-) -> dict[str, Any]:
-    """Peak RSS of orchestrator NEDC runs of increasing length (the full runs reused)."""
+def run_memory(launcher: Launcher, full_sim_s: float, stops: list[float]) -> dict[str, Any]:
+    """Peak RSS of orchestrator NEDC runs of increasing length, each run alike: the timed full
+    runs also read their samples back for the trajectory check, which is the harness's memory,
+    not the orchestrator's, so the full length is run once more without it."""
     runs = []
-    for stop in stops:
+    for stop in sorted({*stops, full_sim_s}):
         print(f"memory, NEDC to {stop:g} s", file=sys.stderr)
         s = Series("orchestrator")
         launcher.series(s, NEDC, [f"stop_time={stop}"], samples=False)
         if s.ok:
             runs.append({"sim_time_s": stop, "peak_rss_mb": round(s.peak_rss_mb(), 1)})
-    if full is not None and full.ok:
-        runs.append({"sim_time_s": full_sim_s, "peak_rss_mb": round(full.peak_rss_mb(), 1)})
     runs.sort(key=lambda r: r["sim_time_s"])
     if len(runs) < 2:
         return {"runs": runs, "growth_mb": 0.0, "extra_sim_time_s": 0.0, "below_limit": False}
@@ -180,14 +178,13 @@ def main(argv: list[str] | None = None) -> int:
             "versions": _versions(),
         }
     )
-    full, full_sim = None, 0.0
+    full_sim = args.nedc_stop or _system_info(NEDC, [])["sim_time_s"]
     if "synthetic" in parts:
         results["synthetic"] = run_synthetic(launcher, args.repeats, args.synthetic_stop)
     if "nedc" in parts:
-        results["nedc"], full = run_nedc(launcher, nedc_repeats, args.nedc_stop)
-        full_sim = results["nedc"]["sim_time_s"]
+        results["nedc"], _ = run_nedc(launcher, nedc_repeats, args.nedc_stop)
     if "memory" in parts:
-        results["memory"] = run_memory(launcher, full, full_sim, args.memory_stop or [300.0])
+        results["memory"] = run_memory(launcher, full_sim, args.memory_stop or [300.0])
     results["meta"]["uptime_after"] = machine_info()["uptime"]
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print(format_report(results))
