@@ -149,13 +149,9 @@ class MachineLatency:
         self.log = log
         self.latencies: list[np.ndarray] = []  # per CPU, us, one per 1 ms cycle
 
-    def stalls(self, budget_us: float) -> int | None:
-        """Stalls on the worst CPU: runs of consecutive cycles that woke over ``budget_us`` late
-        (a 20 ms stall is one stall, though the cycles after it wake late as they catch up)."""
-        counts = self.stalls_per_cpu(budget_us)
-        return max(counts) if counts else None
-
     def stalls_per_cpu(self, budget_us: float) -> list[int]:
+        """Per CPU, runs of consecutive cycles that woke over ``budget_us`` late (a 20 ms stall
+        is one stall, though the cycles after it wake late as they catch up)."""
         counts = []
         for lat in self.latencies:
             late = lat > budget_us

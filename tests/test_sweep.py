@@ -187,3 +187,32 @@ def test_progress_counts_variants_and_the_aggregate_realtime_factor() -> None:
     line = stream.getvalue()
     assert "sweep t: 1/3 variants done, 1 running; 120 of 300 s simulated" in line
     assert "(a: ok)" in line
+
+
+def test_two_dask_workers_filling_one_file_cache_at_once_do_not_collide(
+    nedc_scenario: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Two workers on one machine share the FMU cache. Worker B fills it while worker A is
+    between writing its part file and renaming it (the race that failed a fresh CI run)."""
+    import tempfile
+
+    from orchestrator import dasksweep
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    scenario = load_scenario(nedc_scenario)
+    refs, blobs = dasksweep.ship_files(scenario)
+    rename = Path.replace
+    interleaved: list[bool] = []
+
+    def replace(self: Path, target: Path) -> Path:
+        if not interleaved:  # worker A is about to rename: worker B runs first, to the end
+            interleaved.append(True)
+            dasksweep._localise(scenario, refs, blobs)
+        return rename(self, target)
+
+    monkeypatch.setattr(Path, "replace", replace)
+    local = dasksweep._localise(scenario, refs, blobs)
+    cache = tmp_path / "dynobed-shipped"
+    assert interleaved and not list(cache.glob("*.part"))
+    for unit, spec in local.fmus.items():
+        assert spec.fmu.read_bytes() == scenario.fmu_path(unit).read_bytes()

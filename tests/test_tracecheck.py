@@ -35,7 +35,7 @@ def _run(observer: TraceCheckObserver, v: np.ndarray, block: int) -> None:
         observer.on_block(first, (np.arange(first, first + len(rows)) + 1) * h, rows)
 
 
-@pytest.mark.parametrize("block", [1000, 137, 1])
+@pytest.mark.parametrize("block", [1000, 1999, 137, 10, 1])
 def test_violations_are_counted_and_located_across_blocks(block):
     c = DriveCycle("flat", [0, 100], [36, 36])  # 10 m/s
     h = 0.01

@@ -60,7 +60,9 @@ def _localise(scenario: Scenario, refs: dict[str, str], blobs: dict[str, bytes])
         suffix = ".csv" if key == "cycle" else ".fmu"
         path = cache / f"{digest}{suffix}"
         if not path.exists():
-            tmp = path.with_suffix(".part")
+            # Workers on one machine share the cache: each writes its own part file, and the
+            # atomic rename makes whichever lands last the (identical) cached file.
+            tmp = path.with_name(f"{path.name}.{uuid.uuid4().hex}.part")
             tmp.write_bytes(blobs[digest])
             tmp.replace(path)
         paths[key] = path

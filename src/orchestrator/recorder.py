@@ -8,7 +8,6 @@ CSV of whole rows up to the last block, a crash of the machine what was synced (
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
@@ -34,6 +33,7 @@ class CsvRecorder:
         self._fd: int | None = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         header = ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]
         self._put(",".join(header) + "\n")
+        self._fmt = ",".join(["%.9g"] * (len(columns) + 1)) + "\n"
         self.rows = 0
 
     def write_initial(self, t0: float, row: np.ndarray) -> None:
@@ -48,9 +48,11 @@ class CsvRecorder:
         self._write(times[offset::k], block[offset::k][:, self._cols])
 
     def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
-        text = io.StringIO()
-        np.savetxt(text, np.column_stack([times, rows]), delimiter=",", fmt="%.9g")
-        self._put(text.getvalue())
+        # np.savetxt's format, one ``%`` per row: savetxt's own set-up per call costs 0.15 ms,
+        # which in real time (a block every 10 ms, one row in it) is a sixth of a step.
+        fmt = self._fmt
+        lines = [fmt % (t, *r) for t, r in zip(times.tolist(), rows.tolist())]
+        self._put("".join(lines))
         self.rows += len(times)
 
     def _put(self, text: str) -> None:

@@ -20,6 +20,7 @@ from benchphysics.cycles import KMH, DriveCycle
 __all__ = ["tolerance_band", "TraceCheckObserver", "format_trace_check", "MAX_LISTED"]
 
 MAX_LISTED = 1000  # violation intervals listed in summary.json; the count covers all
+CHUNK_STEPS = 1000  # steps checked at once (blocks smaller than this are gathered first)
 
 
 def tolerance_band(
@@ -60,20 +61,45 @@ class TraceCheckObserver:
         self.h = h
         self.speed_tol_kmh = speed_tol_kmh
         self.time_tol_s = time_tol_s
-        # The band is computed block by block (over the block's steps and 1 s either side), so
-        # that memory does not grow with the length of the run.
+        # The band is computed chunk by chunk (over the chunk's steps and 1 s either side), so
+        # that memory does not grow with the length of the run. Small blocks (10 steps in real
+        # time) are gathered into chunks of CHUNK_STEPS first: the band's cost is mostly its
+        # 2 s of margin, which per 10 ms block would be a fifth of a real-time step.
         self.cycle = cycle
         self.steps = 0
         self.outside = 0
         self.intervals: list[_Interval] = []
         self.count = 0
         self._open = False  # the last step seen was outside
+        self._t = np.empty(2 * CHUNK_STEPS)
+        self._v = np.empty(2 * CHUNK_STEPS)
+        self._filled = 0
 
     def on_block(self, first_step: int, times: np.ndarray, block: np.ndarray) -> None:
         n = len(times)
         if n == 0:
             return
         v = block[:, self.column]
+        if self._filled + n > len(self._t):
+            self._flush()
+        if self._filled == 0 and n >= CHUNK_STEPS:
+            self._check(times, v)
+            return
+        f = self._filled
+        self._t[f : f + n] = times
+        self._v[f : f + n] = v
+        self._filled = f + n
+        if self._filled >= CHUNK_STEPS:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._filled:
+            self._check(self._t[: self._filled], self._v[: self._filled])
+            self._filled = 0
+
+    def _check(self, times: np.ndarray, v: np.ndarray) -> None:
+        """Steps at ``times`` (consecutive, from where the last check ended) with speeds ``v``."""
+        n = len(times)
         lower, upper = tolerance_band(
             self.cycle, times, self.h, self.speed_tol_kmh * KMH, self.time_tol_s
         )
@@ -94,6 +120,7 @@ class TraceCheckObserver:
         self._open = bool(out[-1])
 
     def result(self) -> dict[str, Any]:
+        self._flush()
         return {
             "signal": self.signal,
             "speed_tolerance_kmh": self.speed_tol_kmh,
