@@ -160,15 +160,18 @@ def _max_note(run: RunData, key: str, unit: str) -> str:
 def _pedals(ax: Axes, run: RunData) -> None:
     ref = run.signal("velocity", "reference")
     driver = ref.split(".", 1)[0] if ref else "driver"
+    drawn = False
     for var, color in (("accel_pedal", "tab:green"), ("brake_pedal", "tab:purple")):
         name = f"{driver}.{var}"
         if name in run.columns:
             label = var.replace("_", " ")
             _line(ax, run.time, run.columns[name], color=color, lw=0.9, label=label)
+            drawn = True
     ax.set_ylabel("pedal position [0..1]")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
+    if drawn:  # a run that records no pedals gets an empty, labelled axis
+        ax.legend(loc="upper left", fontsize=8)
 
 
 def _save(fig: Figure, path: Path) -> Path:
