@@ -152,10 +152,13 @@ def dyno_tolerance_rpm(rt: dict) -> float:
 def real_time_run(
     scenario: Path, tmp_path: Path, attempts: int = 3
 ) -> tuple[int, dict, MachineLatency, list[dict]]:
-    """The 60 s HIL run beside cyclictest. A run the machine itself broke is run again: one
-    whose bridge saw the feedback time out (50 ms) while cyclictest saw a CPU stall for at
-    least half that long (this VM stalls a vCPU up to 90 ms now and then; on a bench PC that
-    timeout is the safety net it is meant to be, and the bridge did go to the safe state)."""
+    """The 60 s HIL run beside cyclictest. A run that ended because the feedback timed out (no
+    frame for 50 ms) is run again, up to ``attempts`` in all: on this VM that happens now and
+    then (a vCPU stalled, up to 105 ms seen; once the frames stopped for 51 ms while cyclictest
+    saw 8 ms at most, which points at the loopback's network work, done by kernel threads at
+    normal priority, waiting while both cores ran the real-time loops). The bridge going to the
+    safe state is the right answer to it and has its own tests below; comparing traces needs a
+    run that went through. Every lost run is reported."""
     lost: list[dict] = []
     for attempt in range(attempts):
         work = tmp_path / f"attempt{attempt}"
@@ -164,12 +167,17 @@ def real_time_run(
             with can_server(work / "server.log") as channel, emulator(channel, work):
                 proc = orchestrate(scenario, channel, work / "hil", "stop_time=60")
                 code, s = finish(proc, work / "hil", timeout=600)
-        stall = machine.max_us()
-        reason = (s.get("fault") or {}).get("reason", "")
-        if s["status"] == "fault" and "timed out" in s["stderr"] + reason and stall is not None:
-            if stall >= 0.5 * RX_TIMEOUT * 1e6 and attempt < attempts - 1:
-                lost.append({"fault": reason, "machine_latency_max_us": stall})
-                continue
+        fault = s.get("fault") or {}
+        timed_out = any("timed out" in line for line in fault.get("log", []))
+        if s["status"] == "fault" and timed_out and attempt < attempts - 1:
+            lost.append(
+                {
+                    "fault_at_s": fault.get("time_s"),
+                    "log": fault.get("log"),
+                    "machine_latency_max_us": machine.max_us(),
+                }
+            )
+            continue
         for name in ("hil", "emulator.json"):
             (tmp_path / name).symlink_to(work / name)
         return code, s, machine, lost
@@ -207,7 +215,7 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
         else None,
         "machine_stalls_per_cpu": machine.stalls_per_cpu(1000.0 - rt["compute_p99_us"]),
         "machine_latency_max_us": machine.max_us(),
-        "runs_lost_to_machine_stalls": stalled_runs,
+        "runs_lost_to_rx_timeouts": stalled_runs,
         "load_before": load_before,
         "cpu_steal_pct": cpu_steal_pct(steal_before, cpu_steal()),
         "load_after": os.getloadavg()[0],
@@ -231,7 +239,7 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     # between them) longer than the slack a slow step leaves, 1 ms - compute_p99. Without
     # cyclictest only an idle machine is held to 0.
     if stalled_runs:
-        warnings.warn(f"runs lost to machine stalls, run again: {stalled_runs}", stacklevel=1)
+        warnings.warn(f"runs ended by an RX timeout, run again: {stalled_runs}", stacklevel=1)
     stalls = report["machine_stalls"]
     if stalls is not None:
         assert rt["overrun_bursts"] <= stalls, report
