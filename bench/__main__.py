@@ -100,7 +100,7 @@ def run_synthetic(launcher: Launcher, repeats: int, stop: float | None) -> dict[
     return info
 
 
-def run_nedc(launcher: Launcher, repeats: int, stop: float | None) -> tuple[dict[str, Any], Series]:
+def run_nedc(launcher: Launcher, repeats: int, stop: float | None) -> dict[str, Any]:
     info, series = _interleaved(launcher, "NEDC", NEDC_RUNNERS, NEDC, stop, repeats)
     overrides = info["overrides"]
     refs = {"floor": "orchestrator", "floor-c": "orchestrator"}
@@ -112,7 +112,7 @@ def run_nedc(launcher: Launcher, repeats: int, stop: float | None) -> tuple[dict
         launcher.series(prof, NEDC, overrides, samples=False)
         profiled = prof.runs[0] if prof.ok else None
     info["share"] = fmu_share(info["runners"], profiled)
-    return info, series["orchestrator"]
+    return info
 
 
 def run_memory(launcher: Launcher, full_sim_s: float, stops: list[float]) -> dict[str, Any]:
@@ -126,7 +126,6 @@ def run_memory(launcher: Launcher, full_sim_s: float, stops: list[float]) -> dic
         launcher.series(s, NEDC, [f"stop_time={stop}"], samples=False)
         if s.ok:
             runs.append({"sim_time_s": stop, "peak_rss_mb": round(s.peak_rss_mb(), 1)})
-    runs.sort(key=lambda r: r["sim_time_s"])
     if len(runs) < 2:
         return {"runs": runs, "growth_mb": 0.0, "extra_sim_time_s": 0.0, "below_limit": False}
     return {
@@ -178,12 +177,12 @@ def main(argv: list[str] | None = None) -> int:
             "versions": _versions(),
         }
     )
-    full_sim = args.nedc_stop or _system_info(NEDC, [])["sim_time_s"]
     if "synthetic" in parts:
         results["synthetic"] = run_synthetic(launcher, args.repeats, args.synthetic_stop)
     if "nedc" in parts:
-        results["nedc"], _ = run_nedc(launcher, nedc_repeats, args.nedc_stop)
+        results["nedc"] = run_nedc(launcher, nedc_repeats, args.nedc_stop)
     if "memory" in parts:
+        full_sim = args.nedc_stop or _system_info(NEDC, [])["sim_time_s"]
         results["memory"] = run_memory(launcher, full_sim, args.memory_stop or [300.0])
     results["meta"]["uptime_after"] = machine_info()["uptime"]
     args.out.write_text(json.dumps(results, indent=2) + "\n")

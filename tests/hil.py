@@ -145,9 +145,12 @@ class MachineLatency:
     Absent cyclictest, or without the right to a real-time priority, ``latencies`` stays empty.
     """
 
-    def __init__(self, log: Path) -> None:
-        self.log = log
+    def __init__(self) -> None:
         self.latencies: list[np.ndarray] = []  # per CPU, us, one per 1 ms cycle
+
+    def stalls(self, budget_us: float) -> int | None:
+        """Stalls over ``budget_us`` on either CPU (a process may be moved between them)."""
+        return sum(self.stalls_per_cpu(budget_us)) if self.latencies else None
 
     def stalls_per_cpu(self, budget_us: float) -> list[int]:
         """Per CPU, runs of consecutive cycles that woke over ``budget_us`` late (a 20 ms stall
@@ -172,7 +175,7 @@ class MachineLatency:
 
 @contextlib.contextmanager
 def machine_latency(log: Path) -> Iterator[MachineLatency]:
-    probe = MachineLatency(log)
+    probe = MachineLatency()
     exe = shutil.which("cyclictest")
     if exe is None:
         yield probe

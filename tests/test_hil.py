@@ -194,7 +194,7 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     assert offline["status"] == "ok"
     load_before = os.getloadavg()[0]
     steal_before = cpu_steal()
-    code, s, machine, stalled_runs = real_time_run(hil_scenario, tmp_path)
+    code, s, machine, lost_runs = real_time_run(hil_scenario, tmp_path)
     assert code == 0 and s["status"] == "ok", (s["stderr"], machine.max_us())
     rt = s["realtime"]
     a = read_csv(tmp_path / "offline" / "results.csv")
@@ -210,12 +210,10 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
         "emulator_realtime": emu["realtime"],
         "metrics": s["metrics"],
         "offline_metrics": offline["metrics"],
-        "machine_stalls": sum(machine.stalls_per_cpu(1000.0 - rt["compute_p99_us"]))
-        if machine.latencies
-        else None,
+        "machine_stalls": machine.stalls(1000.0 - rt["compute_p99_us"]),
         "machine_stalls_per_cpu": machine.stalls_per_cpu(1000.0 - rt["compute_p99_us"]),
         "machine_latency_max_us": machine.max_us(),
-        "runs_lost_to_rx_timeouts": stalled_runs,
+        "runs_lost_to_rx_timeouts": lost_runs,
         "load_before": load_before,
         "cpu_steal_pct": cpu_steal_pct(steal_before, cpu_steal()),
         "load_after": os.getloadavg()[0],
@@ -232,14 +230,14 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     hil_err = s["metrics"]["dyno_speed_error_max_rpm"]
     assert hil_err <= offline["metrics"]["dyno_speed_error_max_rpm"] + tol, report
     # Overruns: 0 where the machine keeps real time. Where it does not (this VM: a C loop at
-    # SCHED_FIFO 95 on an idle machine wakes over 1 ms late 20-50 times a minute, up to 90 ms,
+    # SCHED_FIFO 95 on an idle machine wakes over 1 ms late 20-50 times a minute, up to 105 ms,
     # docs/hil.md), every burst of overruns must be one the machine can account for: no more
     # bursts (a run of late steps is one) than the stalls cyclictest saw in the same minute
     # (a run of late wake-ups is one; on either CPU, as the scheduler moves the orchestrator
     # between them) longer than the slack a slow step leaves, 1 ms - compute_p99. Without
     # cyclictest only an idle machine is held to 0.
-    if stalled_runs:
-        warnings.warn(f"runs ended by an RX timeout, run again: {stalled_runs}", stacklevel=1)
+    if lost_runs:
+        warnings.warn(f"runs ended by an RX timeout, run again: {lost_runs}", stacklevel=1)
     stalls = report["machine_stalls"]
     if stalls is not None:
         assert rt["overrun_bursts"] <= stalls, report
