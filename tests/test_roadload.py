@@ -2,7 +2,9 @@
 
 import math
 
+import numpy as np
 import pytest
+from scipy import signal
 
 from benchphysics.roadload import RoadLoadParams, RoadLoadSimulator
 from benchphysics.testbed import TestBedParams, TestBedPlant
@@ -76,3 +78,56 @@ def test_command_limited():
     rls = RoadLoadSimulator(rl, VehicleParams(), DT)
     assert rls.step(500.0, 0.0, 1.0, 0.0) == 100.0
     assert math.isfinite(rls.torque_command)
+
+
+def held_vehicle_torque_ramp(tb: TestBedParams, measured: bool, rate: float = 450.0):
+    """Shaft torque ramping at ``rate`` N*m/s to 150 N*m while the vehicle model is held by
+    its brake (w_cm = 0), so the dyno speed is the interference of Tp alone (Fig. 6).
+    ``measured``: the controller gets the meter's value of the previous step (as in a
+    co-simulation); otherwise the true torque of this step."""
+    rls = RoadLoadSimulator(RoadLoadParams(), VehicleParams(), DT)
+    bed = TestBedPlant(tb, DT)
+    t = np.arange(1500) * DT
+    tp = np.minimum(rate * t, 150.0)
+    w = np.zeros_like(t)
+    meas = 0.0
+    for k in range(t.size):
+        td = rls.step(meas if measured else tp[k], bed.omega, 1.0, 0.0)
+        bed.step((k + 1) * DT, tp[k], td)
+        meas = bed.meter.value
+        w[k] = bed.omega
+    assert rls.omega_cm == 0.0
+    return t, tp, w
+
+
+def test_torque_interference_follows_eq12():
+    # On the paper's ideal bench (G_d = 1, torque measured without delay) the dyno speed's
+    # response to Tp is Eq. 12: w_b/Tp = s/(J s^2 + (Kp + C) s + Ki) * T2 s/(T2 s + 1).
+    tb = TestBedParams(dyno_time_constant=0.0, meter_sample_rate=1000.0)
+    t, tp, w = held_vehicle_torque_ramp(tb, measured=False)
+    rl = RoadLoadParams()
+    j, c = rl.bench_inertia, rl.bench_damping
+    num = np.polymul([1.0, 0.0], [rl.t2, 0.0])
+    den = np.polymul([j, rl.kp + c, rl.ki], [rl.t2, 1.0])
+    _, ref, _ = signal.lsim((num, den), tp, t)
+    # w[k] is the speed at the end of step k, i.e. at t[k + 1].
+    assert np.max(np.abs(w[:-1] - ref[1:])) < 0.01 * np.max(ref)
+    # Hand-derived plateau while the torque ramps: the uncompensated R * T2 over Kp.
+    assert np.max(w) == pytest.approx(450.0 * rl.t2 / rl.kp, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    ("dyno_tau", "rate_hz", "lag"),
+    [
+        (0.0, 1000.0, 0.02 + DT),  # G_h2 and the co-simulation's one-step delay
+        (0.002, 1000.0, 0.02 + DT + 0.002),  # plus the dyno's torque response
+        (0.002, 100.0, 0.02 + DT + 0.002 + 0.005),  # plus the 100 Hz hold's mean T_s / 2
+    ],
+)
+def test_each_lag_in_the_torque_path_adds_to_the_ramp_error(dyno_tau, rate_hz, lag):
+    # The speed error under a torque ramp is R * tau / Kp with tau the sum of the lags between
+    # the shaft torque and the dyno's compensating torque (docs/tuning.md: the launch).
+    # The hold's sawtooth peaks below its mean lag's plateau: 3 % allowed.
+    tb = TestBedParams(dyno_time_constant=dyno_tau, meter_sample_rate=rate_hz)
+    _, _, w = held_vehicle_torque_ramp(tb, measured=True)
+    assert np.max(w) == pytest.approx(450.0 * lag / RoadLoadParams().kp, rel=0.03)
