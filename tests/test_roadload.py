@@ -13,19 +13,38 @@ from benchphysics.vehicle import VehicleParams
 DT = 1e-3
 
 
+IDEAL_BENCH = {"dyno_time_constant": 0.0, "meter_sample_rate": 1000.0}
+
+
+def close_loop(
+    rl: RoadLoadParams,
+    tb: TestBedParams,
+    shaft_torque: np.ndarray,
+    brake: float,
+    measured: bool = True,
+) -> tuple[RoadLoadSimulator, TestBedPlant, np.ndarray]:
+    """The RLS on the bench, one step per sample of ``shaft_torque``; returns the dyno speed at
+    the end of each step. ``measured``: the controller gets the torque meter's value of the
+    previous step, as in the co-simulation; otherwise the true torque of this step. The meter
+    reads the first sample at t = 0."""
+    rls = RoadLoadSimulator(rl, VehicleParams(), DT)
+    bed = TestBedPlant(tb, DT)
+    bed.meter.value = float(shaft_torque[0])
+    w = np.zeros(len(shaft_torque))
+    for k, tp in enumerate(shaft_torque.tolist()):
+        td = rls.step(bed.meter.value if measured else tp, bed.omega, brake, 0.0)
+        bed.step((k + 1) * DT, tp, td)
+        w[k] = bed.omega
+    return rls, bed, w
+
+
 def run_constant_torque(penalty: bool, torque: float, seconds: float, inertia: float = 0.5):
     """Constant shaft torque from rest on a bench with ideal torque measurement."""
     rl = RoadLoadParams(penalty=penalty, t2=0.0, bench_inertia=inertia)
-    tb = TestBedParams(inertia=inertia, dyno_time_constant=0.0, meter_sample_rate=1000.0)
-    rls = RoadLoadSimulator(rl, VehicleParams(), DT)
-    bed = TestBedPlant(tb, DT)
-    bed.meter.value = torque  # the meter already reads the torque at t = 0
-    err = []
-    for n in range(int(seconds / DT)):
-        td = rls.step(bed.meter.value, bed.omega, 0.0, 0.0)
-        bed.step((n + 1) * DT, torque, td)
-        err.append(rls.omega_cm - bed.omega)
-    return rls, err
+    tb = TestBedParams(inertia=inertia, **IDEAL_BENCH)
+    torques = np.full(int(seconds / DT), torque)
+    rls, _, w = close_loop(rl, tb, torques, brake=0.0)
+    return rls, rls.omega_cm - w[-1]
 
 
 def test_penalty_leaves_the_first_order_lag_t1_alpha():
@@ -37,7 +56,7 @@ def test_penalty_leaves_the_first_order_lag_t1_alpha():
     v = VehicleParams()
     f0 = v.mass * v.gravity * v.rolling_coeff * v.wheel_radius / v.final_drive
     alpha = (torque - f0) / v.shaft_inertia  # rad/s^2, aero negligible at low speed
-    assert err[-1] == pytest.approx((0.01 - DT) * alpha, rel=0.01)
+    assert err == pytest.approx((0.01 - DT) * alpha, rel=0.01)
 
 
 def test_without_penalty_the_ramp_error_is_set_by_the_loop():
@@ -45,21 +64,15 @@ def test_without_penalty_the_ramp_error_is_set_by_the_loop():
     # is much larger than the penalty's T1 * alpha, as Section 4.1 argues.
     _, err_pen = run_constant_torque(True, 100.0, 2.0, inertia=5.0)
     _, err_nopen = run_constant_torque(False, 100.0, 2.0, inertia=5.0)
-    assert abs(err_nopen[-1]) > 5 * abs(err_pen[-1])
+    assert abs(err_nopen) > 5 * abs(err_pen)
 
 
 def test_compensation_cancels_a_torque_step_without_speed_error():
     # A measured torque step fed forward with T2 = 0 cancels on the shaft: no dyno speed
     # error while the vehicle model is held by its brake.
-    rl = RoadLoadParams(t2=0.0)
-    tb = TestBedParams(dyno_time_constant=0.0, meter_sample_rate=1000.0)
-    rls = RoadLoadSimulator(rl, VehicleParams(), DT)
-    bed = TestBedPlant(tb, DT)
-    bed.meter.value = 50.0
-    for n in range(500):
-        td = rls.step(bed.meter.value, bed.omega, 1.0, 0.0)  # full brake holds 50 N*m
-        bed.step((n + 1) * DT, 50.0, td)
-    assert rls.omega_cm == 0.0
+    tb = TestBedParams(**IDEAL_BENCH)
+    rls, bed, _ = close_loop(RoadLoadParams(t2=0.0), tb, np.full(500, 50.0), brake=1.0)
+    assert rls.omega_cm == 0.0  # the full brake holds 50 N*m
     assert abs(bed.omega) < 1e-9
 
 
@@ -80,31 +93,23 @@ def test_command_limited():
     assert math.isfinite(rls.torque_command)
 
 
-def held_vehicle_torque_ramp(tb: TestBedParams, measured: bool, rate: float = 450.0):
-    """Shaft torque ramping at ``rate`` N*m/s to 150 N*m while the vehicle model is held by
-    its brake (w_cm = 0), so the dyno speed is the interference of Tp alone (Fig. 6).
-    ``measured``: the controller gets the meter's value of the previous step (as in a
-    co-simulation); otherwise the true torque of this step."""
-    rls = RoadLoadSimulator(RoadLoadParams(), VehicleParams(), DT)
-    bed = TestBedPlant(tb, DT)
-    t = np.arange(1500) * DT
-    tp = np.minimum(rate * t, 150.0)
-    w = np.zeros_like(t)
-    meas = 0.0
-    for k in range(t.size):
-        td = rls.step(meas if measured else tp[k], bed.omega, 1.0, 0.0)
-        bed.step((k + 1) * DT, tp[k], td)
-        meas = bed.meter.value
-        w[k] = bed.omega
+RAMP = 450.0  # N*m/s: the driver's fastest press on the 300 N*m motor (docs/tuning.md)
+
+
+def held_vehicle_torque_ramp(tb: TestBedParams, measured: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Shaft torque ramping at RAMP to 150 N*m while the vehicle model is held by its brake
+    (w_cm = 0), so the dyno speed is the interference of Tp alone (Fig. 6)."""
+    tp = np.minimum(RAMP * np.arange(1500) * DT, 150.0)
+    rls, _, w = close_loop(RoadLoadParams(), tb, tp, brake=1.0, measured=measured)
     assert rls.omega_cm == 0.0
-    return t, tp, w
+    return tp, w
 
 
 def test_torque_interference_follows_eq12():
     # On the paper's ideal bench (G_d = 1, torque measured without delay) the dyno speed's
     # response to Tp is Eq. 12: w_b/Tp = s/(J s^2 + (Kp + C) s + Ki) * T2 s/(T2 s + 1).
-    tb = TestBedParams(dyno_time_constant=0.0, meter_sample_rate=1000.0)
-    t, tp, w = held_vehicle_torque_ramp(tb, measured=False)
+    tp, w = held_vehicle_torque_ramp(TestBedParams(**IDEAL_BENCH), measured=False)
+    t = np.arange(len(tp)) * DT
     rl = RoadLoadParams()
     j, c = rl.bench_inertia, rl.bench_damping
     num = np.polymul([1.0, 0.0], [rl.t2, 0.0])
@@ -113,7 +118,7 @@ def test_torque_interference_follows_eq12():
     # w[k] is the speed at the end of step k, i.e. at t[k + 1].
     assert np.max(np.abs(w[:-1] - ref[1:])) < 0.01 * np.max(ref)
     # Hand-derived plateau while the torque ramps: the uncompensated R * T2 over Kp.
-    assert np.max(w) == pytest.approx(450.0 * rl.t2 / rl.kp, rel=0.01)
+    assert np.max(w) == pytest.approx(RAMP * rl.t2 / rl.kp, rel=0.01)
 
 
 @pytest.mark.parametrize(
@@ -129,5 +134,5 @@ def test_each_lag_in_the_torque_path_adds_to_the_ramp_error(dyno_tau, rate_hz, l
     # the shaft torque and the dyno's compensating torque (docs/tuning.md: the launch).
     # The hold's sawtooth peaks below its mean lag's plateau: 3 % allowed.
     tb = TestBedParams(dyno_time_constant=dyno_tau, meter_sample_rate=rate_hz)
-    _, _, w = held_vehicle_torque_ramp(tb, measured=True)
-    assert np.max(w) == pytest.approx(450.0 * lag / RoadLoadParams().kp, rel=0.03)
+    _, w = held_vehicle_torque_ramp(tb, measured=True)
+    assert np.max(w) == pytest.approx(RAMP * lag / RoadLoadParams().kp, rel=0.03)
