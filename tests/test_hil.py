@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from canbridge import load_network
 
@@ -281,6 +282,34 @@ def test_killing_the_emulator_stops_the_run_in_the_safe_state(
     print(f"emulator killed: safe state on the bus {stop * 1000:.0f} ms later")
 
 
+def test_a_unit_raising_in_a_hil_run_is_a_fault_with_the_safe_state_sent(
+    hil_scenario: Path, tmp_path: Path, fixture_fmus: dict[str, Path]
+) -> None:
+    """The same failure as offline (tests/test_fault_matrix.py): fault, exit 1, safe state."""
+    data = yaml.safe_load(hil_scenario.read_text())
+    data["fmus"]["faulty"] = {
+        "fmu": str(fixture_fmus["FaultFixture"]),
+        "parameters": {"mode": "raise", "fault_time": 12.0},
+        "start": {"u": 0.0},
+    }
+    hil_scenario.write_text(yaml.safe_dump(data, sort_keys=False))
+    with can_server(tmp_path / "server.log") as channel:
+        listener = Listener(channel)
+        try:
+            with emulator(channel, tmp_path):
+                proc = orchestrate(hil_scenario, channel, tmp_path / "out", *RUN)
+                code, s = finish(proc, tmp_path / "out")
+        finally:
+            listener.close()
+    assert code == 1 and s["status"] == "fault", s["stderr"]
+    f = s["fault"]
+    assert (f["unit"], f["call"], f["time_s"]) == ("faulty", "fmi2DoStep", 12.0)
+    assert s["steps"] == 2000  # 10 s .. 12 s: the failed step is not a good one
+    loaded = [t for t, m in listener.of(CMD.frame_id) if abs(decode(CMD, m)["DynoTorqueCmd"]) > 0]
+    assert_safe_stop(listener, loaded[-1])
+    assert_samples_up_to(tmp_path / "out", f["time_s"])
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_stops_the_run_in_the_safe_state(
     hil_scenario: Path, tmp_path: Path, sig: signal.Signals, code: int
@@ -297,10 +326,10 @@ def test_a_signal_stops_the_run_in_the_safe_state(
         finally:
             listener.close()
     stop = assert_safe_stop(listener, t_sig)
-    assert exit_code == code and s["status"] == "fault"
-    assert s["fault"]["reason"].startswith(f"{sig.name} received")
+    # An operator's stop: interrupted, as offline (tests/test_fault_matrix.py), safe state sent.
+    assert exit_code == code and s["status"] == "interrupted" and s["fault"] is None
     assert s["interrupted_by"] == sig.name
-    assert_samples_up_to(tmp_path / "out", s["fault"]["time_s"])
+    assert_samples_up_to(tmp_path / "out", 10.0 + s["sim_time_s"])  # RUN starts at 10 s
     print(f"{sig.name}: safe state on the bus {stop * 1000:.0f} ms later")
 
 

@@ -55,15 +55,20 @@ def reference(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> list[s
     return (out / "results.csv").read_text().splitlines()
 
 
-def blocks_on_disk(out: Path, reference: list[str]) -> int:
-    """Whole blocks in out/results.csv, each row identical to the complete run's; their count."""
+def rows_on_disk(out: Path, reference: list[str]) -> int:
+    """Rows after t = 0 in out/results.csv, each identical to the complete run's; their count."""
     text = (out / "results.csv").read_text()
     assert text.endswith("\n"), "a partial row at the end"
     lines = text.splitlines()
-    data = len(lines) - 2  # header and the initial row at t = 0
-    assert data % ROWS_PER_BLOCK == 0, f"{data} rows is not a whole number of blocks"
     n = min(len(lines), len(reference))  # the reference covers the first 20 s
     assert lines[:n] == reference[:n]
+    return len(lines) - 2  # header and the initial row at t = 0
+
+
+def blocks_on_disk(out: Path, reference: list[str]) -> int:
+    """Whole blocks in out/results.csv, each row identical to the complete run's; their count."""
+    data = rows_on_disk(out, reference)
+    assert data % ROWS_PER_BLOCK == 0, f"{data} rows is not a whole number of blocks"
     return data // ROWS_PER_BLOCK
 
 
@@ -92,8 +97,9 @@ def test_sigint_and_sigterm_flush_everything_and_say_interrupted(
     assert proc.wait(timeout=60) == code
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["interrupted_by"] == sig.name
-    # It stopped at the end of a block, and every sample of every step it took is on disk.
-    assert s["steps"] % 1000 == 0 and 3000 <= s["steps"] < STOP * 1000
+    # It stopped after the step the signal came in (the stepper reads the stop flag after every
+    # step, in C too), and every sample of every step it took is on disk.
+    assert 3000 <= s["steps"] < STOP * 1000
     assert s["results"]["rows"] == s["steps"] // 10 + 1
-    assert blocks_on_disk(out, reference) == s["steps"] // 1000
+    assert rows_on_disk(out, reference) == s["steps"] // 10
     assert "velocity_error_max_kmh" in s["metrics"]  # metrics over the steps taken

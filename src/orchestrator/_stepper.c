@@ -59,6 +59,8 @@ typedef struct {
     long long fail_call;
     long long fail_status;
     long long ended_unit; /* a unit that asked to end the run (Discard + fmi2Terminated) */
+    const volatile int *stop; /* set by a signal handler: end the block after this step */
+    long long stopped;        /* the block ended because *stop was set */
 } system_t;
 
 static double now(void)
@@ -76,7 +78,7 @@ static double now(void)
         return r;                    \
     } while (0)
 
-static long long run(system_t *s, long long n0, long long m)
+static long long run(system_t *s, long long n0, long long m, long long row0)
 {
     const long long cols = s->n_real + s->n_int;
     double *real = s->real;
@@ -139,12 +141,16 @@ static long long run(system_t *s, long long n0, long long m)
             if (s->profile)
                 u->call_seconds += now() - t_call;
         }
-        double *row = s->block + r * cols;
+        double *row = s->block + (row0 + r) * cols;
         memcpy(row, real, (size_t)s->n_real * sizeof(double));
         for (long long j = 0; j < s->n_int; j++)
             row[s->n_real + j] = (double)ints[j];
         if (s->ended_unit >= 0)
             return r + 1;
+        if (s->stop != NULL && *s->stop) {
+            s->stopped = 1;
+            return r + 1;
+        }
     }
     return r;
 }
@@ -152,12 +158,12 @@ static long long run(system_t *s, long long n0, long long m)
 static PyObject *run_block(PyObject *self, PyObject *args)
 {
     unsigned long long address;
-    long long n0, m;
+    long long n0, m, row0 = 0;
     (void)self;
-    if (!PyArg_ParseTuple(args, "KLL", &address, &n0, &m))
+    if (!PyArg_ParseTuple(args, "KLL|L", &address, &n0, &m, &row0))
         return NULL;
     system_t *s = (system_t *)(uintptr_t)address;
-    if (s == NULL || m < 0 || m > s->block_rows) {
+    if (s == NULL || m < 0 || row0 < 0 || row0 + m > s->block_rows) {
         PyErr_SetString(PyExc_ValueError, "run_block: bad system or block length");
         return NULL;
     }
@@ -165,7 +171,8 @@ static PyObject *run_block(PyObject *self, PyObject *args)
     s->fail_call = -1;
     s->fail_status = 0;
     s->ended_unit = -1;
-    long long done = run(s, n0, m);
+    s->stopped = 0;
+    long long done = run(s, n0, m, row0);
     if (PyErr_Occurred()) /* an FMU's Python code left an error set: report it */
         return NULL;
     return PyLong_FromLongLong(done);
@@ -173,7 +180,7 @@ static PyObject *run_block(PyObject *self, PyObject *args)
 
 static PyMethodDef methods[] = {
     {"run_block", run_block, METH_VARARGS,
-     "run_block(system_address, first_step, steps) -> steps completed"},
+     "run_block(system_address, first_step, steps, row0=0) -> steps completed"},
     {NULL, NULL, 0, NULL},
 };
 

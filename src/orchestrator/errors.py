@@ -12,9 +12,21 @@ The CLI prints ``error: ...`` for these and a traceback only with ``--debug``.
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
-__all__ = ["OrchestratorError", "InputError", "ScenarioError", "Problem", "RunFault"]
+__all__ = ["OrchestratorError", "InputError", "ScenarioError", "Problem", "RunFault", "RunStatus"]
+
+
+class RunStatus(str, enum.Enum):
+    """How a run stands or ended, as ``summary.json`` says it (the values are the strings)."""
+
+    RUNNING = "running"
+    OK = "ok"
+    FAULT = "fault"
+    INTERRUPTED = "interrupted"
+    TERMINATED = "terminated"
+    ERROR = "error"
 
 
 class OrchestratorError(Exception):

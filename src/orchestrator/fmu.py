@@ -143,6 +143,8 @@ class FmuLog:
     def __init__(self, keep: int = 200) -> None:
         self.messages: dict[str, deque[str]] = {}
         self.errors: dict[str, int] = {}  # Error and Fatal messages per instance, ever
+        self.error_count = 0  # all instances' Error and Fatal messages, ever
+        self.last_error: dict[str, int] = {}  # per instance: error_count after its last one
         self._keep = keep
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = _LOGGER(self._log)  # keep a reference: C holds only a pointer
@@ -160,6 +162,12 @@ class FmuLog:
         self.messages.setdefault(name, deque(maxlen=self._keep)).append(f"[{label}] {text}")
         if status >= _ERROR:
             self.errors[name] = self.errors.get(name, 0) + 1
+            self.error_count += 1
+            self.last_error[name] = self.error_count
+
+    def logged_error_since(self, instance: str, count: int) -> bool:
+        """Did ``instance`` log an Error or Fatal message after ``error_count`` was ``count``?"""
+        return self.last_error.get(instance, 0) > count
 
     def of(self, instance: str) -> list[str]:
         return list(self.messages.get(instance, ()))

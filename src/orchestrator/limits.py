@@ -19,6 +19,7 @@ from fmpy.model_description import ModelVariable
 
 from .errors import Problem, RunFault
 from .fmu import FmuLog
+from .hooks import StepHook
 from .scenario import Scenario
 from .system import Plan
 
@@ -72,12 +73,15 @@ class _Clamp:
         self.on = False
 
 
-class LimitGuard:
-    """Clamps limited inputs in the units' input buffers; checks outputs and fault flags."""
+class LimitGuard(StepHook):
+    """Clamps limited inputs in the units' input buffers; checks outputs and fault flags.
+
+    A hook of the master's loop: :meth:`clamp` between a unit's gather and its set,
+    :meth:`after_step` after every step."""
 
     def __init__(self, scenario: Scenario, plan: Plan, log: FmuLog) -> None:
         self.log = log
-        self.clamps: list[list[_Clamp]] = [[] for _ in plan.layouts]
+        self.unit_clamps: list[list[_Clamp]] = [[] for _ in plan.layouts]
         self.measured: list[tuple[str, str, int, float]] = []
         feeder = {str(c.dst): str(c.src) for c in scenario.connections}
         layout_of = {lay.unit.name: i for i, lay in enumerate(plan.layouts)}
@@ -92,15 +96,19 @@ class LimitGuard:
                 vr = lay.unit.variables[sig.var].valueReference
                 pos = int(np.flatnonzero(lay.real_in_vr == vr)[0])
                 unit = getattr(lay.unit.variables[sig.var], "unit", None) or ""
-                self.clamps[i].append(_Clamp(name, s, feeder[s], unit, pos, spec.max))
+                self.unit_clamps[i].append(_Clamp(name, s, feeder[s], unit, pos, spec.max))
         self.faults: list[tuple[str, str, int]] = [
             (str(f), f.unit, plan.int_index[str(f)]) for f in scenario.limits.faults
         ]
-        self.clamps_t = [tuple(c) for c in self.clamps]
+        self.clamps_t = [tuple(c) for c in self.unit_clamps]
 
-    def clamp(self, cl: tuple[_Clamp, ...], buf: np.ndarray, t: float) -> None:
+    def clamps(self) -> bool:
+        return any(self.clamps_t)
+
+    def clamp(self, unit: int, real_inputs: np.ndarray, t: float) -> None:
         """Clamp one unit's gathered Real inputs (called before they are set)."""
-        for c in cl:
+        buf = real_inputs
+        for c in self.clamps_t[unit]:
             v = float(buf[c.pos])
             if -c.max <= v <= c.max:
                 c.on = False
@@ -120,7 +128,7 @@ class LimitGuard:
                 )
             c.on = True
 
-    def check(self, real: np.ndarray, ints: np.ndarray, t: float) -> RunFault | None:
+    def after_step(self, k: int, t: float, real: np.ndarray, ints: np.ndarray) -> RunFault | None:
         """A measurement at or beyond its limit, or a fault flag set: the run must stop."""
         for name, sig, idx, mx in self.measured:
             v = float(real[idx])
@@ -144,6 +152,6 @@ class LimitGuard:
                 "peak_requested": c.peak if c.count else None,
                 "source": c.source,
             }
-            for cl in self.clamps
+            for cl in self.unit_clamps
             for c in cl
         }

@@ -1,10 +1,27 @@
-"""The fixed-step master: set inputs, do the step, get outputs, unit by unit, step by step.
+"""The fixed-step master: one loop for every run, offline, paced, limited or on a bench.
 
 Time is ``t0 + n * h`` with an integer step counter. Per step and unit there is one batched set
-and one batched get per variable type in use, into preallocated buffers; the steps of a block run
-in the stepper (C when built, see stepper.py), nothing is allocated per step. After each block
-the block of all outputs is checked for non-finite values and handed to the observers
-(recording, metrics), which work on whole numpy arrays.
+and one batched get per variable type in use, into preallocated buffers; the steps run in the
+stepper (C when built, see stepper.py), nothing is allocated per step. A run without hooks hands
+the stepper whole blocks; with hooks (real-time pacing, limits: :mod:`.hooks`) the same loop
+hands it one step at a time and calls the hooks around each. After each block its rows are
+checked for non-finite values and handed to the observers (recording, metrics), which work on
+whole numpy arrays.
+
+How a run ends is decided here and nowhere else (:meth:`Master._classify`, :func:`end_status`):
+
+* a failed FMI call in step k (or fmi2Discard with fmi2Terminated after the unit logged an
+  error: pythonfmu's report of a model that raised) -> ``fault``; steps 0..k-1 are kept, step
+  k's partial outputs are checked for NaN only;
+* a non-finite output in step k -> ``fault`` (it takes precedence over a call's failure in the
+  same step, which may have been caused by it); steps 0..k-1 are kept;
+* a hook's fault before step k (an overrun abort) -> ``fault``, steps 0..k-1 kept; after step k
+  (a limit, a fault flag) -> ``fault``, step k kept;
+* an FMU's request to end (fmi2Discard with fmi2Terminated, no error) in step k ->
+  ``terminated``, step k kept;
+* the stop flag (SIGINT/SIGTERM) set during step k -> ``interrupted``, step k kept, offline,
+  in real time and on a bench alike (an operator's stop is not a fault; the bench gets its safe
+  state all the same, when the units are terminated).
 """
 
 from __future__ import annotations
@@ -15,17 +32,15 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from fmpy.fmi2 import fmi2Discard, fmi2Warning
 
-from .errors import RunFault
+from .errors import RunFault, RunStatus
 from .fmu import FmuLog, status_name
-from .paced import StepHooks, run_hooked
-from .stepper import Failure, Stepper, make_stepper
+from .hooks import StepHook, StopFlag
+from .stepper import BlockResult, Failure, PythonStepper, Stepper, make_stepper
 from .system import Plan
 
-__all__ = ["Master", "Observer", "StepOutcome", "StepHooks"]
-
-_OK = 1  # fmi2OK and fmi2Warning continue; Discard, Error and Fatal stop the run
-_DISCARD = 2
+__all__ = ["Master", "Observer", "StepOutcome", "end_status"]
 
 
 class Observer(Protocol):
@@ -35,19 +50,29 @@ class Observer(Protocol):
 @dataclass
 class StepOutcome:
     steps: int  # steps completed
-    status: str  # "ok" | "fault" | "interrupted" | "terminated" (an FMU ended the run)
+    status: RunStatus
     fault: RunFault | None
     wall_time: float
     terminated_by: str | None = None
 
 
-def end_status(fault: RunFault | None, ended_by: str | None, stopped: bool) -> str:
-    """How a block ends the run: "fault", "terminated" (an FMU asked), "interrupted", or "ok"."""
+@dataclass
+class _End:
+    """Why the steps of a block stopped early (nothing set: the block ran to its end)."""
+
+    fault: RunFault | None = None
+    ended_by: str | None = None
+    stopped: bool = False
+
+
+def end_status(fault: RunFault | None, ended_by: str | None, stopped: bool) -> RunStatus:
+    """What a block's end makes of the run: a fault wins over an FMU's end, which wins over a
+    stop request."""
     if fault is not None:
-        return "fault"
+        return RunStatus.FAULT
     if ended_by is not None:
-        return "terminated"
-    return "interrupted" if stopped else "ok"
+        return RunStatus.TERMINATED
+    return RunStatus.INTERRUPTED if stopped else RunStatus.OK
 
 
 def _addr(a: np.ndarray, start: int = 0) -> int:
@@ -65,6 +90,7 @@ class Master:
         step_every: dict[str, int] | None = None,
         kernel: str = "auto",
         profile: bool = False,
+        stop: StopFlag | None = None,
     ) -> None:
         self.plan = plan
         self.log = log
@@ -77,16 +103,21 @@ class Master:
         self.block = np.zeros((block_steps, len(plan.columns)), dtype=np.float64)
         self.times = np.zeros(block_steps, dtype=np.float64)
         self.step_every = step_every or {}
-        self.stepper: Stepper = make_stepper(
-            plan,
+        self.stop = stop or StopFlag()
+        self.stepper: Stepper = self._stepper(kernel, profile)
+
+    def _stepper(self, kernel: str, profile: bool = False) -> Stepper:
+        return make_stepper(
+            self.plan,
             self.real,
             self.ints,
             self.block,
-            t0,
-            h,
+            self.t0,
+            self.h,
             self.step_every,
             kernel=kernel,
             profile=profile,
+            stop=self.stop.array,
         )
 
     def read_outputs(self) -> np.ndarray:
@@ -100,9 +131,9 @@ class Master:
             ):
                 if len(vr):
                     status = fn(u.component, _addr(vr), len(vr), _addr(values, sl.start))
-                    if status > _OK:
+                    if status > fmi2Warning:
                         raise RunFault(
-                            u.name, call, self.t0, f"status {status}", self.log.of(u.name)
+                            u.name, call, self.t0, status_name(status), self.log.of(u.name)
                         )
         row = np.empty(len(self.plan.columns))
         row[: self.n_real] = self.real
@@ -113,41 +144,87 @@ class Master:
         self,
         n_steps: int,
         observers: Sequence[Observer],
-        should_stop: Callable[[], bool] = lambda: False,
-        hooks: StepHooks | None = None,
+        hooks: Sequence[StepHook] = (),
+        block_steps: int | None = None,
     ) -> StepOutcome:
-        """Step ``n_steps``; with ``hooks`` (real time, limits) through :mod:`.paced`."""
-        if hooks is not None:
-            return run_hooked(self, n_steps, observers, should_stop, hooks)
-        block = self.block
+        """Step ``n_steps`` in blocks of ``block_steps`` (at most the recording's), with the
+        hooks around every step if there are any."""
+        stepper = self.stepper
+        clamp = _clamp_of(hooks)
+        if clamp is not None and not isinstance(stepper, PythonStepper):
+            stepper = self._stepper("python")  # the limits change inputs between gather and set
+        block_steps = min(block_steps or self.block_steps, self.block_steps)
         n = 0
-        fault: RunFault | None = None
-        status = "ok"
-        ended_by: str | None = None
+        status = RunStatus.OK
+        end = _End()
         start = time.perf_counter()
-        while n < n_steps:
-            m = min(self.block_steps, n_steps - n)
-            errors_before = dict(self.log.errors)
-            res = self.stepper.run(n, m)
-            done, failure = res.done, res.failure
-            if res.ended_by is not None and (
-                self.log.errors.get(res.ended_by, 0) > errors_before.get(res.ended_by, 0)
-            ):
-                # Discard with fmi2Terminated, but the unit logged an error on the way: that is a
-                # failure (pythonfmu reports a model that refused its step this way), not a stop.
-                failure = Failure(res.ended_by, "fmi2DoStep", _DISCARD)
-                done -= 1  # the step it failed in is not a good one
-            else:
-                ended_by = ended_by or res.ended_by
-            if failure is not None:
-                fault = self._call_fault(failure, n + done)
-                block[done, : self.n_real] = self.real  # what the units before it computed
-            done, fault = self.finish_block(n, done, failure is not None, fault, observers)
-            n += done
-            status = end_status(fault, ended_by, should_stop())
-            if status != "ok":
-                break
-        return StepOutcome(n, status, fault, time.perf_counter() - start, ended_by)
+        for hook in hooks:
+            hook.start()
+        try:
+            while n < n_steps:
+                count = min(block_steps, n_steps - n)
+                done, partial, end = self._steps(stepper, n, count, hooks, clamp)
+                done, end.fault = self.finish_block(n, done, partial, end.fault, observers)
+                n += done
+                status = end_status(end.fault, end.ended_by, end.stopped)
+                if status is not RunStatus.OK:
+                    break
+        finally:
+            for hook in hooks:
+                hook.end(n)
+        return StepOutcome(n, status, end.fault, time.perf_counter() - start, end.ended_by)
+
+    def _steps(
+        self,
+        stepper: Stepper,
+        n: int,
+        count: int,
+        hooks: Sequence[StepHook],
+        clamp: Callable[[int, np.ndarray, float], None] | None,
+    ) -> tuple[int, bool, _End]:
+        """Steps ``n .. n + count - 1`` into the block's rows: all at once without hooks, one
+        at a time with them. Returns the rows done, whether the row after them holds a failed
+        step's partial outputs, and why the steps stopped early."""
+        before = [hk.before_step for hk in hooks if _overrides(hk, "before_step")]
+        after = [hk.after_step for hk in hooks if _overrides(hk, "after_step")]
+        stride = 1 if hooks else count
+        t0, h = self.t0, self.h
+        r = 0
+        while r < count:
+            k = n + r
+            for hook_before in before:
+                fault = hook_before(k, t0 + k * h)
+                if fault is not None:
+                    return r, False, _End(fault)
+            errors = self.log.error_count
+            res = stepper.run(k, min(stride, count - r), r, clamp)
+            done, fault, ended_by = self._classify(res, k, errors)
+            if fault is not None:
+                return r + done, True, _End(fault)
+            r += done
+            t_end = t0 + (n + r) * h
+            for hook_after in after:
+                fault = hook_after(n + r - 1, t_end, self.real, self.ints)
+                if fault is not None:
+                    return r, False, _End(fault, ended_by)
+            if ended_by is not None or res.stopped:
+                return r, False, _End(None, ended_by, res.stopped)
+        return r, False, _End()
+
+    def _classify(
+        self, res: BlockResult, k: int, errors_before: int
+    ) -> tuple[int, RunFault | None, str | None]:
+        """The stepper's result of steps from ``k`` on: (good steps, fault, unit that ended)."""
+        done, failure = res.done, res.failure
+        if res.ended_by is not None and self.log.logged_error_since(res.ended_by, errors_before):
+            # Discard with fmi2Terminated, but the unit logged an error on the way: that is a
+            # failure (pythonfmu reports a model that refused its step this way), not a stop.
+            failure = Failure(res.ended_by, "fmi2DoStep", fmi2Discard)
+            done -= 1  # the step it failed in is not a good one
+        if failure is None:
+            return done, None, res.ended_by
+        self.block[done, : self.n_real] = self.real  # what the units before it computed
+        return done, self.call_fault(failure, k + done), None
 
     def finish_block(
         self,
@@ -172,7 +249,7 @@ class Master:
             obs.on_block(n, self.times[:done], self.block[:done])
         return done, fault
 
-    def _call_fault(self, f: Failure, step: int) -> RunFault:
+    def call_fault(self, f: Failure, step: int) -> RunFault:
         """A call failed in step ``step``: fmi2DoStep(t) and the sets before it at t = t0 + step
         h, the gets after it at the step's end."""
         t = self.t0 + (step + (1 if f.call.startswith("fmi2Get") else 0)) * self.h
@@ -184,14 +261,6 @@ class Master:
         unit = signal.split(".", 1)[0]
         return RunFault(unit, "fmi2GetReal", t, f"{signal} is {value}", self.log.of(unit))
 
-    def _non_finite_fault(self, bad: tuple[int, int]) -> tuple[RunFault, int]:
-        row, col = bad
-        unit = self.plan.columns[col].split(".", 1)[0]
-        value = self.block[row, col]
-        where = float(self.times[row])
-        msg = f"{self.plan.columns[col]} is {value}"
-        return RunFault(unit, "output", where, msg, self.log.of(unit)), row + 1
-
     def _first_non_finite(self, rows: int) -> tuple[int, int] | None:
         view = self.block[:rows, : self.n_real]
         if rows == 0 or np.isfinite(view).all():
@@ -199,3 +268,22 @@ class Master:
         bad = np.argwhere(~np.isfinite(view))
         row, col = (int(x) for x in bad[0])
         return row, col
+
+
+def _overrides(hook: StepHook, method: str) -> bool:
+    """Whether ``hook`` does anything in ``method`` (the base's do nothing: not called)."""
+    return getattr(type(hook), method) is not getattr(StepHook, method)
+
+
+def _clamp_of(hooks: Sequence[StepHook]) -> Callable[[int, np.ndarray, float], None] | None:
+    clamps = [hk.clamp for hk in hooks if hk.clamps()]
+    if not clamps:
+        return None
+    if len(clamps) == 1:
+        return clamps[0]
+
+    def clamp_all(unit: int, buf: np.ndarray, t: float) -> None:
+        for c in clamps:
+            c(unit, buf, t)
+
+    return clamp_all

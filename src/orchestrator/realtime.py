@@ -34,6 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from .errors import RunFault
+from .hooks import StepHook
+
 __all__ = ["Pacer", "POLICIES", "reduce_timer_slack", "set_priority"]
 
 POLICIES = ("count", "warn", "abort")
@@ -68,8 +71,11 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-class Pacer:
-    """Paces a fixed-step loop to the wall clock and keeps its timing statistics."""
+class Pacer(StepHook):
+    """Paces a fixed-step loop to the wall clock and keeps its timing statistics.
+
+    As a hook of the master's loop it waits before every step and ends the run with a fault
+    when the overrun policy says abort."""
 
     def __init__(
         self,
@@ -138,6 +144,13 @@ class Pacer:
             self.slipped_ns += late
         self._begin = now
         return reason
+
+    def before_step(self, k: int, t: float) -> RunFault | None:
+        reason = self.wait(k)
+        return None if reason is None else RunFault("realtime", "overrun", t, reason, [])
+
+    def end(self, steps: int) -> None:
+        self.finish(steps - 1)
 
     def finish(self, k: int) -> None:
         """Record the end of the last step ``k`` (the loop ends without another wait)."""

@@ -18,10 +18,11 @@ from typing import Any
 from benchphysics.cycles import CycleError, DriveCycle, builtin, load_csv
 
 from .check import check_scenario, load_descriptions, stop_time_of
-from .errors import InputError, Problem, RunFault, ScenarioError
+from .errors import InputError, Problem, RunFault, RunStatus, ScenarioError
 from .fmu import FmuLog, Unit
+from .hooks import StepHook, StopFlag
 from .limits import LimitGuard
-from .master import Master, Observer, StepHooks, StepOutcome
+from .master import Master, Observer, StepOutcome
 from .metrics import MetricsObserver
 from .progress import ProgressObserver
 from .realtime import Pacer, set_priority
@@ -117,20 +118,10 @@ def prepare_out_dir(out: Path, overwrite: bool) -> None:
         raise InputError(f"cannot create output folder {out} ({e.strerror})") from None
 
 
-class _StopFlag:
-    """Set by SIGINT/SIGTERM; the master checks it between blocks."""
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-
-    def __call__(self) -> bool:
-        return self.signal is not None
-
-
 @contextmanager
-def _signals_to(flag: _StopFlag) -> Iterator[None]:
+def _signals_to(flag: StopFlag) -> Iterator[None]:
     def handler(signum: int, _frame: Any) -> None:
-        flag.signal = signum
+        flag.set(signum)
 
     old = {}
     for s in (signal.SIGINT, signal.SIGTERM):
@@ -204,7 +195,7 @@ def run_scenario(
     }
     _write_json(out / "scenario.json", scenario.model_dump(mode="json"))
     _write_json(out / "summary.json", summary)
-    flag = _StopFlag()
+    flag = StopFlag()
     extra = [*observers, *([_Progress(progress)] if progress is not None else [])]
     run = _Run(prep, out, kernel, profile, extra, quiet)
     try:
@@ -248,18 +239,19 @@ class _Run:
         self.progress: ProgressObserver | None = None
         self.plan: Plan | None = None
         self.pacer: Pacer | None = None
-        self.hooks: StepHooks | None = None
+        self.guard: LimitGuard | None = None
         self.outcome: StepOutcome | None = None
         self.fault: RunFault | None = None
         self.setup_time = 0.0
 
-    def execute(self, flag: _StopFlag, t_setup: float) -> None:
+    def execute(self, flag: StopFlag, t_setup: float) -> None:
         try:
-            master = self._setup()
+            master = self._setup(flag)
             self.setup_time = time.perf_counter() - t_setup
             assert self.metrics is not None and self.progress is not None
+            s = self.prep.scenario
             if flag():
-                self.outcome = StepOutcome(0, "interrupted", None, 0.0)
+                self.outcome = StepOutcome(0, RunStatus.INTERRUPTED, None, 0.0)
             else:
                 n = self.prep.n_steps
                 observers: list[Observer] = [
@@ -269,17 +261,21 @@ class _Run:
                     self.progress,
                     *self.extra_observers,
                 ]
+                hooks: list[StepHook] = [h for h in (self.pacer, self.guard) if h is not None]
+                rt = s.realtime
                 try:
-                    self.outcome = master.run(n, observers, flag, self.hooks)
+                    self.outcome = master.run(
+                        n,
+                        observers,
+                        hooks,
+                        block_steps=rt.block_steps if rt.enabled else None,
+                    )
                 finally:
                     self.progress.close()
-            s = self.prep.scenario
-            if s.realtime.enabled and self.outcome.status == "interrupted" and flag.signal:
-                self.outcome = _signal_fault(self.outcome, flag.signal, s)
             self.fault = self.outcome.fault
             if self.fault is not None and self.fault.unit in self.units:
                 self.units[self.fault.unit].note_failure(self.fault.status or 0)
-            if self.outcome.status in ("ok", "terminated"):
+            if self.outcome.status in (RunStatus.OK, RunStatus.TERMINATED):
                 self.fault = self._terminate()
         except RunFault as e:
             self.fault = e
@@ -295,7 +291,7 @@ class _Run:
         if self.fault is not None and self.fault.unit in self.units:
             self.fault.fmu = str(self.units[self.fault.unit].path)
 
-    def _setup(self) -> Master:
+    def _setup(self, flag: StopFlag) -> Master:
         prep, s = self.prep, self.prep.scenario
         params = _parameters(prep, self.out)
         for name in s.fmus:
@@ -315,8 +311,9 @@ class _Run:
             step_every={n: spec.step_multiple for n, spec in s.fmus.items()},
             kernel=self.kernel,
             profile=self.profile,
+            stop=flag,
         )
-        self.pacer, self.hooks = _hooks(s, plan, self.log, prep.n_steps)
+        self.pacer, self.guard = _hooks(s, plan, self.log, prep.n_steps)
         initial = master.read_outputs()
         self.recorders = open_recorders(self.out, s, prep.stop_time, plan, self.units, params)
         for rec in self.recorders:
@@ -333,15 +330,15 @@ class _Run:
         faults = [u.terminate(t_end) for u in self.units.values()]
         return next((f for f in faults if f is not None), None)
 
-    def summary(self, flag: _StopFlag) -> dict[str, Any]:
+    def summary(self, flag: StopFlag) -> dict[str, Any]:
         s, o = self.prep.scenario, self.outcome
         steps = o.steps if o else 0
         wall = o.wall_time if o else 0.0
-        status = "fault" if self.fault else (o.status if o else "fault")
+        status = RunStatus.FAULT if self.fault else (o.status if o else RunStatus.FAULT)
         values, at = self.metrics.result() if self.metrics else ({}, {})
         plan = self.plan
         out: dict[str, Any] = {
-            "status": status,
+            "status": status.value,
             "steps": steps,
             "sim_time_s": steps * s.step,
             "wall_time_s": round(wall, 3),
@@ -354,8 +351,8 @@ class _Run:
             "trace_check": self.trace.result() if self.trace else None,
             "fault": self.fault.as_dict() if self.fault else None,
             "realtime": self.pacer.summary() if self.pacer else None,
-            "limits": self.hooks.guard.summary() if self.hooks and self.hooks.guard else None,
-            "interrupted_by": signal.Signals(flag.signal).name if flag.signal else None,
+            "limits": self.guard.summary() if self.guard else None,
+            "interrupted_by": flag.name,
             "terminated_by": o.terminated_by if o else None,
             "cycle": _cycle_info(self.prep.cycle),
             "order": plan.order if plan else None,
@@ -423,8 +420,8 @@ def _trace_check(prep: Prepared, plan: Plan) -> TraceCheckObserver | None:
 
 def _hooks(
     scenario: Scenario, plan: Plan, log: FmuLog, n_steps: int
-) -> tuple[Pacer | None, StepHooks | None]:
-    """Real-time pacing and limits, when the scenario asks for them (else the plain loop)."""
+) -> tuple[Pacer | None, LimitGuard | None]:
+    """Real-time pacing and limits, when the scenario asks for them."""
     rt = scenario.realtime
     pacer = None
     if rt.enabled:
@@ -435,18 +432,7 @@ def _hooks(
         if problem:
             print(f"warning: {problem}; running at normal priority", file=sys.stderr)
     guard = LimitGuard(scenario, plan, log) if scenario.limits.active else None
-    if pacer is None and guard is None:
-        return None, None
-    return pacer, StepHooks(pacer, guard, rt.block_steps if rt.enabled else None)
-
-
-def _signal_fault(outcome: StepOutcome, signum: int, scenario: Scenario) -> StepOutcome:
-    """In real time a signal is a fault: the bench was stopped in the safe state."""
-    name = signal.Signals(signum).name
-    t = scenario.start_time + outcome.steps * scenario.step
-    reason = f"{name} received: run stopped, safe state commanded"
-    fault = RunFault("orchestrator", "signal", t, reason, [])
-    return StepOutcome(outcome.steps, "fault", fault, outcome.wall_time)
+    return pacer, guard
 
 
 def _cycle_info(cycle: DriveCycle | None) -> dict[str, Any] | None:

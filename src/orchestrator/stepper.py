@@ -92,6 +92,8 @@ class _System(Structure):
         ("fail_call", c_longlong),
         ("fail_status", c_longlong),
         ("ended_unit", c_longlong),
+        ("stop", c_void_p),
+        ("stopped", c_longlong),
     ]
 
 
@@ -105,11 +107,13 @@ class Failure:
 @dataclass
 class BlockResult:
     """``done`` steps completed; a ``failure`` stops at the failing step, ``ended_by`` names a
-    unit that asked to end the run (fmi2Discard with fmi2Terminated: its step is completed)."""
+    unit that asked to end the run (fmi2Discard with fmi2Terminated: its step is completed),
+    ``stopped``: the stop flag was set (by a signal) during the last step done."""
 
     done: int
     failure: Failure | None = None
     ended_by: str | None = None
+    stopped: bool = False
 
 
 def _view(a: np.ndarray) -> memoryview:
@@ -159,7 +163,10 @@ def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
 
 
 class Stepper:
-    """Common interface: ``run(first_step, steps) -> (steps done, Failure | None)``."""
+    """Common interface: ``run(first_step, steps, row0) -> BlockResult``.
+
+    ``stop``, a one-element int32 array a signal handler sets, is read after every step: the
+    block ends after the step in which it was set, in C as in Python."""
 
     def __init__(
         self,
@@ -171,14 +178,22 @@ class Stepper:
         h: float,
         step_every: dict[str, int],
         profile: bool = False,
+        stop: np.ndarray | None = None,
     ) -> None:
         self.plan = plan
         self.real, self.ints, self.block = real, ints, block
         self.t0, self.h = t0, h
         self.profile = profile
+        self.stop = stop if stop is not None else np.zeros(1, dtype=np.int32)
         self.io = [_unit_io(lay, step_every.get(lay.unit.name, 1)) for lay in plan.layouts]
 
-    def run(self, first_step: int, steps: int) -> BlockResult:
+    def run(
+        self,
+        first_step: int,
+        steps: int,
+        row0: int = 0,
+        clamp: Callable[[int, np.ndarray, float], None] | None = None,
+    ) -> BlockResult:
         raise NotImplementedError
 
     def call_seconds(self) -> dict[str, float]:
@@ -220,17 +235,26 @@ class CStepper(Stepper):
         s.block_rows = self.block.shape[0]
         s.t0, s.h = self.t0, self.h
         s.profile = 1 if self.profile else 0
+        s.stop = _addr(self.stop)
         self._system = s
         self._address = ctypes.addressof(s)
 
-    def run(self, first_step: int, steps: int) -> BlockResult:
-        done = _stepper.run_block(self._address, first_step, steps)
+    def run(
+        self,
+        first_step: int,
+        steps: int,
+        row0: int = 0,
+        clamp: Callable[[int, np.ndarray, float], None] | None = None,
+    ) -> BlockResult:
+        if clamp is not None:
+            raise ValueError("the C kernel cannot change inputs: use the Python stepper")
+        done = _stepper.run_block(self._address, first_step, steps, row0)
         s = self._system
         if s.fail_unit >= 0:
             failure = Failure(self.io[s.fail_unit].name, CALLS[s.fail_call], int(s.fail_status))
             return BlockResult(done, failure)
         ended = self.io[s.ended_unit].name if s.ended_unit >= 0 else None
-        return BlockResult(done, None, ended)
+        return BlockResult(done, None, ended, bool(s.stopped))
 
     def call_seconds(self) -> dict[str, float]:
         if not self.profile:
@@ -300,6 +324,7 @@ class PythonStepper(Stepper):
         real, ints, block = self.real, self.ints, self.block
         n_real = len(real)
         has_ints = len(ints) > 0
+        stop = _view(self.stop)  # a memoryview's item is a plain int: nothing allocated
         ended: str | None = None
         for r in range(steps):
             n = first_step + r
@@ -336,6 +361,8 @@ class PythonStepper(Stepper):
                 block[row, n_real:] = ints
             if ended is not None:
                 return BlockResult(r + 1, None, ended)
+            if stop[0]:
+                return BlockResult(r + 1, stopped=True)
         return BlockResult(steps)
 
 
