@@ -7,14 +7,34 @@
      |    +-- ScenarioError  problems of a scenario file, each with file, line and key
      +-- RunFault          an FMU failed during the run: exit code 1
 
-The CLI prints ``error: ...`` for these and a traceback only with ``--debug``.
+The CLI prints ``error: ...`` for these and a traceback only with ``--debug``. How a run
+ended is a :class:`RunStatus`.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
-__all__ = ["OrchestratorError", "InputError", "ScenarioError", "Problem", "RunFault"]
+__all__ = [
+    "OrchestratorError",
+    "InputError",
+    "ScenarioError",
+    "Problem",
+    "RunFault",
+    "RunStatus",
+]
+
+
+class RunStatus(str, enum.Enum):
+    """A run's status, as summary.json writes it (str-valued: equal to its string)."""
+
+    RUNNING = "running"
+    OK = "ok"
+    FAULT = "fault"
+    INTERRUPTED = "interrupted"
+    TERMINATED = "terminated"
+    ERROR = "error"
 
 
 class OrchestratorError(Exception):

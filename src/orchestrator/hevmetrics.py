@@ -1,7 +1,8 @@
 """The hybrid bench's figures, defined once (docs/metrics.md lists them with the paper's).
 
-Each is an observer with the ``on_block`` interface of :mod:`orchestrator.master`, evaluated at
-every step, composed by :class:`orchestrator.metrics.MetricsObserver`:
+Each is a :class:`MetricPart`: an observer with the ``on_block`` interface of
+:mod:`orchestrator.master`, evaluated at every step, that gives its numbers (``result``) and what
+is not a number (``extras``), composed by :class:`orchestrator.metrics.MetricsObserver`:
 
 * :class:`EngineStartStop` (Fig. 20): ``engine_start_time_s`` from the start command (rising
   edge) to the first step within ``band_rpm`` of idle; ``engine_start_overshoot_rpm`` the largest
@@ -19,16 +20,31 @@ every step, composed by :class:`orchestrator.metrics.MetricsObserver`:
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["EngineStartStop", "FullLoad", "FinalValue", "EventLog"]
+__all__ = ["MetricPart", "EngineStartStop", "FullLoad", "FinalValue", "EventLog"]
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
-class EngineStartStop:
+class MetricPart(Protocol):
+    """A part of the run metrics: sees every block, then reports.
+
+    ``result`` gives values by summary.json key (``metrics``) and, for those that are a maximum
+    or an event, the time it happened (``metric_times_s``); ``extras`` the top-level summary.json
+    keys that are not numbers. A part with nothing of one kind returns it empty.
+    """
+
+    def on_block(self, first_step: int, times: np.ndarray, block: np.ndarray) -> None: ...
+
+    def result(self) -> tuple[dict[str, float], dict[str, float]]: ...
+
+    def extras(self) -> dict[str, Any]: ...
+
+
+class EngineStartStop(MetricPart):
     def __init__(
         self,
         speed_col: int,
@@ -101,8 +117,11 @@ class EngineStartStop:
             values["engine_idle_mean_rpm"] = self._idle_sum / self._idle_n
         return values, dict(self.times)
 
+    def extras(self) -> dict[str, Any]:
+        return {}
 
-class FullLoad:
+
+class FullLoad(MetricPart):
     def __init__(self, flag_col: int, v_ref_col: int | None, v_act_col: int | None) -> None:
         self.flag_col, self.ref_col, self.act_col = flag_col, v_ref_col, v_act_col
         self.steps = 0
@@ -151,7 +170,7 @@ class FullLoad:
         return {"full_load_intervals": intervals}
 
 
-class FinalValue:
+class FinalValue(MetricPart):
     def __init__(self, key: str, col: int, scale: float) -> None:
         self.key, self.col, self.scale = key, col, scale
         self.value = 0.0
@@ -163,8 +182,11 @@ class FinalValue:
     def result(self) -> tuple[dict[str, float], dict[str, float]]:
         return {self.key: self.value * self.scale}, {}
 
+    def extras(self) -> dict[str, Any]:
+        return {}
 
-class EventLog:
+
+class EventLog(MetricPart):
     def __init__(self, names: list[str], cols: list[int], initial: np.ndarray | None) -> None:
         self.names, self.cols = names, np.array(cols, dtype=np.intp)
         self._last = initial[self.cols] if initial is not None else None
@@ -187,6 +209,9 @@ class EventLog:
                 }
             )
         self._last = vals[-1].copy()
+
+    def result(self) -> tuple[dict[str, float], dict[str, float]]:
+        return {}, {}
 
     def extras(self) -> dict[str, Any]:
         counts = {n: sum(1 for e in self.events if e["signal"] == n) for n in self.names}

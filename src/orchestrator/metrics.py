@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from .hevmetrics import EngineStartStop, EventLog, FinalValue, FullLoad
+from .hevmetrics import EngineStartStop, EventLog, FinalValue, FullLoad, MetricPart
 from .scenario import MetricsSpec
 from .system import Plan
 
-__all__ = ["MetricDef", "DEFINITIONS", "MetricsObserver", "compute_metrics"]
+__all__ = ["MetricDef", "DEFINITIONS", "MetricPart", "MetricsObserver", "compute_metrics"]
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
@@ -66,7 +66,7 @@ class MetricsObserver:
         self.values: dict[str, float] = {}
         self.times: dict[str, float] = {}
         self.distance_m = 0.0
-        self.parts: list[Any] = _hev_parts(plan, spec, initial)
+        self.parts: list[MetricPart] = _hev_parts(plan, spec, initial)
 
     def _max(self, key: str, value: float, t: float) -> None:
         if key not in self.values or value > self.values[key]:
@@ -96,23 +96,21 @@ class MetricsObserver:
         if self.distance_col is not None:
             out["distance_km"] = self.distance_m / 1000.0
         for part in self.parts:
-            if hasattr(part, "result"):
-                values, times = part.result()
-                out.update(values)
-                at.update(times)
+            values, times = part.result()
+            out.update(values)
+            at.update(times)
         return out, at
 
     def extras(self) -> dict[str, Any]:
         """What is not a number: full-load intervals, the event log (summary.json keys)."""
         out: dict[str, Any] = {}
         for part in self.parts:
-            if hasattr(part, "extras"):
-                out.update(part.extras())
+            out.update(part.extras())
         return out
 
 
-def _hev_parts(plan: Plan, spec: MetricsSpec, initial: np.ndarray | None) -> list[Any]:
-    parts: list[Any] = []
+def _hev_parts(plan: Plan, spec: MetricsSpec, initial: np.ndarray | None) -> list[MetricPart]:
+    parts: list[MetricPart] = []
     e = spec.engine
     if e is not None:
         parts.append(

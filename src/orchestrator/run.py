@@ -18,7 +18,7 @@ from typing import Any
 from benchphysics.cycles import CycleError, DriveCycle, builtin, load_csv
 
 from .check import check_scenario, load_descriptions, stop_time_of
-from .errors import InputError, Problem, RunFault, ScenarioError
+from .errors import InputError, Problem, RunFault, RunStatus, ScenarioError
 from .fmu import FmuLog, Unit
 from .limits import LimitGuard
 from .master import Master, Observer, StepHooks, StepOutcome
@@ -28,6 +28,7 @@ from .realtime import Pacer, set_priority
 from .results import Recorder, open_recorders
 from .scenario import Scenario, load_scenario_partial, sort_problems
 from .stepper import CStepper
+from .summary import CycleInfo, ResultFiles, RunEnd, RunSummary, Timing
 from .system import Plan, plan_system
 from .tracecheck import TraceCheckObserver
 
@@ -176,7 +177,8 @@ def run_scenario(
     observers: Sequence[Observer] = (),
     progress: Callable[[float], None] | None = None,
 ) -> dict[str, Any]:
-    """Run and return the summary, also in ``out/summary.json``.
+    """Run and return the summary (a :class:`RunSummary`'s ``to_json()``), also in
+    ``out/summary.json``.
 
     ``summary.json`` is written first with status ``running`` (what a killed run leaves), and
     at the end with ``ok``, ``fault`` (a setup or step failure; nothing raised),
@@ -191,19 +193,9 @@ def run_scenario(
     scenario = prep.scenario
     out = out or default_out_dir(scenario)
     prepare_out_dir(out, overwrite)
-    summary: dict[str, Any] = {
-        "scenario": scenario.name,
-        "status": "running",
-        "steps": 0,
-        "results": {
-            **_result_files(scenario),
-            "rows": 0,
-            "record_interval_s": scenario.record.interval,
-            "block_steps": scenario.record.block_steps,
-        },
-    }
+    summary = RunSummary(scenario.name, RunStatus.RUNNING, _result_files(scenario))
     _write_json(out / "scenario.json", scenario.model_dump(mode="json"))
-    _write_json(out / "summary.json", summary)
+    _write_json(out / "summary.json", summary.to_json())
     flag = _StopFlag()
     extra = [*observers, *([_Progress(progress)] if progress is not None else [])]
     run = _Run(prep, out, kernel, profile, extra, quiet)
@@ -211,14 +203,15 @@ def run_scenario(
         with _signals_to(flag):
             run.execute(flag, t_setup)
     except BaseException as e:  # a bug, not a fault: say so on disk, then let it surface
-        summary.update(status="error", error=repr(e))
-        _write_json(out / "summary.json", summary)
+        summary.status, summary.error = RunStatus.ERROR, repr(e)
+        _write_json(out / "summary.json", summary.to_json())
         raise
-    summary.update(run.summary(flag))
-    _write_json(out / "summary.json", summary)
+    summary = run.summary(flag)
+    data = summary.to_json()
+    _write_json(out / "summary.json", data)
     if run.fault:  # an error: printed even with quiet
         _print_fault(run.fault)
-    return summary
+    return data
 
 
 class _Run:
@@ -333,47 +326,41 @@ class _Run:
         faults = [u.terminate(t_end) for u in self.units.values()]
         return next((f for f in faults if f is not None), None)
 
-    def summary(self, flag: _StopFlag) -> dict[str, Any]:
+    def summary(self, flag: _StopFlag) -> RunSummary:
         s, o = self.prep.scenario, self.outcome
         steps = o.steps if o else 0
         wall = o.wall_time if o else 0.0
-        status = "fault" if self.fault else (o.status if o else "fault")
+        status = RunStatus.FAULT if self.fault or o is None else RunStatus(o.status)
         values, at = self.metrics.result() if self.metrics else ({}, {})
         plan = self.plan
-        out: dict[str, Any] = {
-            "status": status,
-            "steps": steps,
-            "sim_time_s": steps * s.step,
-            "wall_time_s": round(wall, 3),
-            "realtime_factor": round(steps * s.step / wall, 2) if wall > 0 else None,
-            "setup_time_s": round(self.setup_time, 3),
-            "kernel": self._kernel_name(),
-            "metrics": values,
-            "metric_times_s": at,
-            **(self.metrics.extras() if self.metrics else {}),
-            "trace_check": self.trace.result() if self.trace else None,
-            "fault": self.fault.as_dict() if self.fault else None,
-            "realtime": self.pacer.summary() if self.pacer else None,
-            "limits": self.hooks.guard.summary() if self.hooks and self.hooks.guard else None,
-            "interrupted_by": signal.Signals(flag.signal).name if flag.signal else None,
-            "terminated_by": o.terminated_by if o else None,
-            "cycle": _cycle_info(self.prep.cycle),
-            "order": plan.order if plan else None,
-            "delayed_connections": [str(c) for c in plan.delayed] if plan else [],
-            "results": {
-                **_result_files(s),
-                "rows": self.recorders[0].rows if self.recorders else 0,
-                "record_interval_s": s.record.interval,
-                "block_steps": s.record.block_steps,
-            },
-        }
+        timing = None
         if self.profile and self.master is not None:
             calls = self.master.stepper.call_seconds()
-            out["timing"] = {
-                "fmu_calls_s": {k: round(v, 3) for k, v in calls.items()},
-                "master_s": round(wall - sum(calls.values()), 3),
-            }
-        return out
+            timing = Timing(
+                {k: round(v, 3) for k, v in calls.items()}, round(wall - sum(calls.values()), 3)
+            )
+        end = RunEnd(
+            sim_time_s=steps * s.step,
+            wall_time_s=round(wall, 3),
+            realtime_factor=round(steps * s.step / wall, 2) if wall > 0 else None,
+            setup_time_s=round(self.setup_time, 3),
+            kernel=self._kernel_name(),
+            metrics=values,
+            metric_times_s=at,
+            metric_extras=self.metrics.extras() if self.metrics else {},
+            trace_check=self.trace.result() if self.trace else None,
+            fault=self.fault.as_dict() if self.fault else None,
+            realtime=self.pacer.summary() if self.pacer else None,
+            limits=self.hooks.guard.summary() if self.hooks and self.hooks.guard else None,
+            interrupted_by=signal.Signals(flag.signal).name if flag.signal else None,
+            terminated_by=o.terminated_by if o else None,
+            cycle=_cycle_info(self.prep.cycle),
+            order=plan.order if plan else None,
+            delayed_connections=[str(c) for c in plan.delayed] if plan else [],
+            timing=timing,
+        )
+        rows = self.recorders[0].rows if self.recorders else 0
+        return RunSummary(s.name, status, _result_files(s, rows), steps, end)
 
     def _kernel_name(self) -> str | None:
         if self.master is None:
@@ -381,9 +368,10 @@ class _Run:
         return "c" if isinstance(self.master.stepper, CStepper) else "python"
 
 
-def _result_files(s: Scenario) -> dict[str, str]:
-    """``{"mf4": "results.mf4", "csv": "results.csv"}`` for the formats the scenario records."""
-    return {fmt: f"results.{fmt}" for fmt in s.record.formats}
+def _result_files(s: Scenario, rows: int = 0) -> ResultFiles:
+    """``results.mf4`` and/or ``results.csv``, for the formats the scenario records."""
+    files = {fmt: f"results.{fmt}" for fmt in s.record.formats}
+    return ResultFiles(files, s.record.interval, s.record.block_steps, rows)
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -449,16 +437,11 @@ def _signal_fault(outcome: StepOutcome, signum: int, scenario: Scenario) -> Step
     return StepOutcome(outcome.steps, "fault", fault, outcome.wall_time)
 
 
-def _cycle_info(cycle: DriveCycle | None) -> dict[str, Any] | None:
+def _cycle_info(cycle: DriveCycle | None) -> CycleInfo | None:
     if cycle is None:
         return None
     st = cycle.stats()
-    return {
-        "name": cycle.name,
-        "duration_s": st.duration_s,
-        "distance_km": round(st.distance_km, 4),
-        "max_speed_kmh": st.max_speed_kmh,
-    }
+    return CycleInfo(cycle.name, st.duration_s, round(st.distance_km, 4), st.max_speed_kmh)
 
 
 def _print_fault(fault: RunFault) -> None:
