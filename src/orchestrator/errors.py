@@ -7,7 +7,8 @@
      |    +-- ScenarioError  problems of a scenario file, each with file, line and key
      +-- RunFault          an FMU failed during the run: exit code 1
 
-The CLI prints ``error: ...`` for these and a traceback only with ``--debug``.
+The CLI prints ``error: ...`` for these and a traceback only with ``--debug``. How a run
+ended is a :class:`RunStatus`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,18 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["OrchestratorError", "InputError", "ScenarioError", "Problem", "RunFault", "RunStatus"]
+__all__ = [
+    "OrchestratorError",
+    "InputError",
+    "ScenarioError",
+    "Problem",
+    "RunFault",
+    "RunStatus",
+]
 
 
 class RunStatus(str, enum.Enum):
-    """How a run stands or ended, as ``summary.json`` says it (the values are the strings)."""
+    """A run's status, as summary.json writes it (str-valued: equal to its string)."""
 
     RUNNING = "running"
     OK = "ok"
