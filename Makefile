@@ -18,7 +18,7 @@ CAN     := $(wildcard src/canbridge/*.py) dbc/testbed.dbc
 demo: install
 	$(MAKE) fmus && orchestrate scenarios/nedc.yaml --overwrite
 
-$(VENV)/.installed: pyproject.toml setup.py src/orchestrator/_stepper.c
+$(VENV)/.installed: pyproject.toml setup.py src/orchestrator/cosim/_stepper.c
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'

@@ -9,8 +9,8 @@ from setuptools import Extension, setup
 setup(
     ext_modules=[
         Extension(
-            "orchestrator._stepper",
-            ["src/orchestrator/_stepper.c"],
+            "orchestrator.cosim._stepper",
+            ["src/orchestrator/cosim/_stepper.c"],
             extra_compile_args=["-O2"],
             optional=True,
         )

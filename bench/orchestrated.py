@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-import orchestrator.run
-from orchestrator.run import run_scenario
-from orchestrator.scenario import load_scenario
+import orchestrator.run.runner
+from orchestrator.run.runner import run_scenario
+from orchestrator.scenario.model import load_scenario
 
 from .system import Samples, Stopwatch, System
 
@@ -53,7 +53,7 @@ def _recorded(folder: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
             header = [h.split(" [")[0] for h in next(csv.reader(f))]
         data = np.loadtxt(csv_path, delimiter=",", skiprows=1, ndmin=2)
         return data[:, 0], {n: data[:, i] for i, n in enumerate(header)}
-    from orchestrator.mdf import read_group
+    from orchestrator.results.mdf import read_group
 
     times, samples, _units = read_group(folder / "results.mf4", "recorded")
     return np.asarray(times), samples
@@ -74,7 +74,7 @@ def read_samples(folder: Path, system: System, every: int) -> Samples:
 @contextmanager
 def _timed_master(clock: Stopwatch) -> Iterator[bool]:
     """Time every ``Master.run`` call with ``clock`` while in the block."""
-    cls = getattr(orchestrator.run, "Master", None)
+    cls = getattr(orchestrator.run.runner, "Master", None)
     original = getattr(cls, "run", None)
     if cls is None or original is None:
         yield False

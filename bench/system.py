@@ -21,10 +21,10 @@ from typing import Any
 from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from orchestrator.fmu import FmuLog, Unit
-from orchestrator.run import Prepared
-from orchestrator.scenario import Connection, Scenario, load_scenario
-from orchestrator.system import step_order
+from orchestrator.cosim.system import step_order
+from orchestrator.fmi.unit import FmuLog, Unit
+from orchestrator.run.runner import Prepared
+from orchestrator.scenario.model import Connection, Scenario, load_scenario
 
 __all__ = ["System", "Samples", "Stopwatch", "load_system", "open_fmus", "run_blocks"]
 

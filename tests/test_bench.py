@@ -25,7 +25,7 @@ from bench.synthetic import SCENARIO, build_fmus, identifier
 from bench.system import System, load_system
 from fmpy.validation import validate_fmu
 
-from orchestrator.scenario import load_scenario
+from orchestrator.scenario.model import load_scenario
 
 EVERY = 100  # sample every 0.1 s
 

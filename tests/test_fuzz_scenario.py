@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.errors import ScenarioError
-from orchestrator.run import Prepared, prepare
+from orchestrator.run.runner import Prepared, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 NEDC = yaml.safe_load((ROOT / "scenarios" / "nedc.yaml").read_text())

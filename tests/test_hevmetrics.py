@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.hevmetrics import EngineStartStop, EventLog, FinalValue, FullLoad
+from orchestrator.observers.hevmetrics import EngineStartStop, EventLog, FinalValue, FullLoad
 
 RPM = math.pi / 30.0
 DT = 1e-3

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.contract import contract_markdown, contract_names, load_contract
+from orchestrator.scenario.contract import contract_markdown, contract_names, load_contract
 
 from .conftest import ROOT, scenario_copy
 from .test_integration import run

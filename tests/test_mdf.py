@@ -15,9 +15,9 @@ import pytest
 from asammdf import MDF
 from fmpy import read_model_description
 
-from orchestrator.mdf import read_group, read_header
-from orchestrator.results import metrics_from_mdf
-from orchestrator.scenario import MetricsSpec
+from orchestrator.results.mdf import read_group, read_header
+from orchestrator.results.recorders import metrics_from_mdf
+from orchestrator.scenario.model import MetricsSpec
 
 from .conftest import copy_nedc_scenario
 from .test_integration import read_csv, run

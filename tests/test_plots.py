@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.plots import RUN_FIGURES, fig9, fig10, fig11, load_run
+from orchestrator.report.plots import RUN_FIGURES, fig9, fig10, fig11, load_run
 
 
 def png_size(path: Path) -> tuple[int, int]:

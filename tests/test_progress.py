@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.progress import ProgressObserver
+from orchestrator.observers.progress import ProgressObserver
 
 
 def _feed(obs: ProgressObserver, blocks: int) -> None:
@@ -69,7 +69,7 @@ def test_absent_when_not_a_terminal_or_quiet():
 
 def _run_with_stderr(scenario: Path, out: Path, stream, monkeypatch) -> int:
     """``orchestrate`` in-process, stderr on ``stream``, the bar's delay taken away."""
-    from orchestrator import progress
+    from orchestrator.observers import progress
     from orchestrator.cli import main
 
     monkeypatch.setattr(progress, "DELAY_S", 0.0)

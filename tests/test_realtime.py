@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from orchestrator.realtime import Pacer
+from orchestrator.cosim.realtime import Pacer
 
 US = 1000  # ns
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.recorder import CsvRecorder
+from orchestrator.results.csvfile import CsvRecorder
 
 
 def test_rows_on_the_interval_are_written_as_savetxt_writes_them(tmp_path: Path) -> None:

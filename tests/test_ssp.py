@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.mdf import read_group
+from orchestrator.results.mdf import read_group
 
 from .conftest import copy_nedc_scenario
 from .test_integration import run

@@ -13,9 +13,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.cli import main
-from orchestrator.scenario import load_scenario
-from orchestrator.stepper import kernel_available
-from orchestrator.system import step_order
+from orchestrator.cosim.stepper import kernel_available
+from orchestrator.cosim.system import step_order
+from orchestrator.scenario.model import load_scenario
 
 STOP = 2.0  # s: the launch of the NEDC's first ECE-15 is inside the first 12 s; start at 10 s
 START_AT = 10.0

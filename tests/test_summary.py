@@ -16,7 +16,7 @@ import pytest
 
 from orchestrator.cli import main
 from orchestrator.errors import RunStatus
-from orchestrator.run import prepare, run_scenario
+from orchestrator.run.runner import prepare, run_scenario
 
 from .conftest import ROOT, scenario_copy
 

@@ -9,8 +9,9 @@ import pytest
 
 from orchestrator.cli import main
 from orchestrator.errors import ScenarioError
-from orchestrator.scenario import load_scenario
-from orchestrator.sweep import SweepOptions, SweepProgress, load_variants, run_sweep
+from orchestrator.scenario.model import load_scenario
+from orchestrator.sweep.runner import SweepOptions, run_sweep
+from orchestrator.sweep.variants import SweepProgress, load_variants
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -196,7 +197,7 @@ def test_two_dask_workers_filling_one_file_cache_at_once_do_not_collide(
     between writing its part file and renaming it (the race that failed a fresh CI run)."""
     import tempfile
 
-    from orchestrator import dasksweep
+    from orchestrator.sweep import on_dask as dasksweep
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     scenario = load_scenario(nedc_scenario)

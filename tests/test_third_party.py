@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from orchestrator.run import run_scenario
-from orchestrator.scenario import load_scenario
+from orchestrator.run.runner import run_scenario
+from orchestrator.scenario.model import load_scenario
 
 from .test_integration import run
 from .thirdparty import REFERENCE_FMUS, mass_spring_fmu, reference_fmu

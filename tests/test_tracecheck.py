@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchphysics.cycles import DriveCycle
-from orchestrator.tracecheck import TraceCheckObserver, format_trace_check, tolerance_band
+from orchestrator.observers.tracecheck import TraceCheckObserver, format_trace_check, tolerance_band
 
 KMH = 1 / 3.6
 

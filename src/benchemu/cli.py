@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 
 from canbridge import CanBridgeError, load_network, open_bus
-from orchestrator.realtime import set_priority
+from orchestrator.cosim.realtime import set_priority
 
 from .emulator import BenchEmulator
 from .plant import PLANTS

@@ -9,7 +9,7 @@ from typing import Any
 import can
 
 from canbridge import CanNode, Network
-from orchestrator.realtime import Pacer
+from orchestrator.cosim.realtime import Pacer
 
 from .plant import BenchPlant
 

@@ -1,0 +1,379 @@
+"""Runs blocks of steps of a planned system, in C when the kernel is built, else in Python.
+
+The C kernel (``_stepper.c``) and :class:`PythonStepper` do the same thing in the same order:
+per step and unit, gather inputs, one ``fmi2Set*`` per variable type in use, ``fmi2DoStep``,
+one ``fmi2Get*`` per type straight into the shared output buffers, then copy those into the
+block row. The C version exists because ctypes spends about 0.2 us converting each argument of
+each FMI call, a third of a 1 kHz step of pythonfmu FMUs; the Python version is the reference
+the tests hold it to and the fallback where no compiler was available at install.
+
+Units with ``step_multiple`` k are stepped every k-th step over ``k h`` (libcosim's step
+multiples); between their steps their outputs hold. An ``fmi2Set*`` whose values are bit for bit
+those of the unit's previous set is skipped: an FMU keeps an input until it is set again, and a
+bench at a standstill re-sends the same pedal and speed values for minutes.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+from ctypes import POINTER, Structure, c_double, c_longlong, c_void_p
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from orchestrator.cosim.system import Plan, UnitLayout
+
+try:  # built by setup.py; optional so that a machine without a compiler still runs
+    from orchestrator.cosim import _stepper  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - exercised only without the extension
+    _stepper = None
+
+__all__ = [
+    "Stepper",
+    "CStepper",
+    "PythonStepper",
+    "Failure",
+    "BlockResult",
+    "CALLS",
+    "make_stepper",
+]
+
+N_KINDS = 3
+CALLS = [
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2DoStep",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+]
+_K3 = c_longlong * N_KINDS
+_P3 = c_void_p * N_KINDS
+
+
+class _Unit(Structure):
+    _fields_ = [
+        ("component", c_void_p),
+        ("do_step", c_void_p),
+        ("bool_status", c_void_p),
+        ("step_every", c_longlong),
+        ("set_fn", _P3),
+        ("set_vr", _P3),
+        ("set_n", _K3),
+        ("set_buf", _P3),
+        ("set_last", _P3),
+        ("set_primed", _K3),
+        ("set_src", _P3),
+        ("get_fn", _P3),
+        ("get_vr", _P3),
+        ("get_n", _K3),
+        ("get_offset", _K3),
+        ("call_seconds", c_double),
+    ]
+
+
+class _System(Structure):
+    _fields_ = [
+        ("n_units", c_longlong),
+        ("units", POINTER(_Unit)),
+        ("real", c_void_p),
+        ("ints", c_void_p),
+        ("n_real", c_longlong),
+        ("n_int", c_longlong),
+        ("block", c_void_p),
+        ("block_rows", c_longlong),
+        ("t0", c_double),
+        ("h", c_double),
+        ("profile", c_longlong),
+        ("fail_unit", c_longlong),
+        ("fail_call", c_longlong),
+        ("fail_status", c_longlong),
+        ("ended_unit", c_longlong),
+        ("stop", c_void_p),
+        ("stopped", c_longlong),
+    ]
+
+
+@dataclass
+class Failure:
+    unit: str
+    call: str
+    status: int
+
+
+@dataclass
+class BlockResult:
+    """``done`` steps completed; a ``failure`` stops at the failing step, ``ended_by`` names a
+    unit that asked to end the run (fmi2Discard with fmi2Terminated: its step is completed),
+    ``stopped``: the stop flag was set (by a signal) during the last step done."""
+
+    done: int
+    failure: Failure | None = None
+    ended_by: str | None = None
+    stopped: bool = False
+
+
+def _view(a: np.ndarray) -> memoryview:
+    return memoryview(a)  # type: ignore[arg-type]  # numpy arrays are buffers
+
+
+def _addr(a: np.ndarray, start: int = 0) -> int:
+    return int(a.ctypes.data) + start * a.itemsize
+
+
+def _fn_addr(fn: Any) -> int:
+    return ctypes.cast(fn, c_void_p).value or 0
+
+
+@dataclass
+class _UnitIO:
+    """One unit's buffers, shared by both steppers."""
+
+    name: str
+    layout: UnitLayout
+    step_every: int
+    in_bufs: list[np.ndarray]  # per kind: gathered input values
+    in_last: list[np.ndarray]  # per kind: the values of the last set
+    in_src: list[np.ndarray]  # per kind: int64 source indices
+    in_vr: list[np.ndarray]
+    out_vr: list[np.ndarray]
+    out_offset: list[int]
+
+
+def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
+    in_vr = [lay.real_in_vr, lay.int_in_vr, lay.bool_in_vr]
+    in_src = [
+        np.ascontiguousarray(x, dtype=np.int64)
+        for x in (lay.real_in_src, lay.int_in_src, lay.bool_in_src)
+    ]
+    in_bufs: list[np.ndarray] = [
+        np.zeros(len(lay.real_in_vr), dtype=np.float64),
+        np.zeros(len(lay.int_in_vr), dtype=np.int32),
+        np.zeros(len(lay.bool_in_vr), dtype=np.int32),
+    ]
+    in_last = [b.copy() for b in in_bufs]
+    out_vr = [lay.real_out_vr, lay.int_out_vr, lay.bool_out_vr]
+    out_offset = [lay.real_out.start, lay.int_out.start, lay.bool_out.start]
+    return _UnitIO(
+        lay.unit.name, lay, step_every, in_bufs, in_last, in_src, in_vr, out_vr, out_offset
+    )
+
+
+class Stepper:
+    """Common interface: ``run(first_step, steps, row0) -> BlockResult``.
+
+    ``stop``, a one-element int32 array a signal handler sets, is read after every step: the
+    block ends after the step in which it was set, in C as in Python."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        real: np.ndarray,
+        ints: np.ndarray,
+        block: np.ndarray,
+        t0: float,
+        h: float,
+        step_every: dict[str, int],
+        profile: bool = False,
+        stop: np.ndarray | None = None,
+    ) -> None:
+        self.plan = plan
+        self.real, self.ints, self.block = real, ints, block
+        self.t0, self.h = t0, h
+        self.profile = profile
+        self.stop = stop if stop is not None else np.zeros(1, dtype=np.int32)
+        self.io = [_unit_io(lay, step_every.get(lay.unit.name, 1)) for lay in plan.layouts]
+
+    def run(
+        self,
+        first_step: int,
+        steps: int,
+        row0: int = 0,
+        clamp: Callable[[int, np.ndarray, float], None] | None = None,
+    ) -> BlockResult:
+        raise NotImplementedError
+
+    def call_seconds(self) -> dict[str, float]:
+        return {}
+
+
+class CStepper(Stepper):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        units = (_Unit * len(self.io))()
+        for cu, io in zip(units, self.io):
+            u = io.layout.unit
+            cu.component = u.component
+            cu.do_step = _fn_addr(u.do_step_fn)
+            cu.bool_status = _fn_addr(u.bool_status_fn) if u.bool_status_fn else None
+            cu.step_every = io.step_every
+            setters = [u.set_real_fn, u.set_int_fn, u.set_bool_fn]
+            getters = [u.get_real_fn, u.get_int_fn, u.get_bool_fn]
+            for k in range(N_KINDS):
+                cu.set_fn[k] = _fn_addr(setters[k])
+                cu.set_vr[k] = _addr(io.in_vr[k]) if len(io.in_vr[k]) else None
+                cu.set_n[k] = len(io.in_vr[k])
+                cu.set_buf[k] = _addr(io.in_bufs[k]) if len(io.in_bufs[k]) else None
+                cu.set_last[k] = _addr(io.in_last[k]) if len(io.in_last[k]) else None
+                cu.set_primed[k] = 0
+                cu.set_src[k] = _addr(io.in_src[k]) if len(io.in_src[k]) else None
+                cu.get_fn[k] = _fn_addr(getters[k])
+                cu.get_vr[k] = _addr(io.out_vr[k]) if len(io.out_vr[k]) else None
+                cu.get_n[k] = len(io.out_vr[k])
+                cu.get_offset[k] = io.out_offset[k]
+        self._units = units  # the C side holds only pointers: keep everything alive here
+        s = _System()
+        s.n_units = len(self.io)
+        s.units = ctypes.cast(units, POINTER(_Unit))
+        s.real = _addr(self.real) if len(self.real) else None
+        s.ints = _addr(self.ints) if len(self.ints) else None
+        s.n_real, s.n_int = len(self.real), len(self.ints)
+        s.block = _addr(self.block)
+        s.block_rows = self.block.shape[0]
+        s.t0, s.h = self.t0, self.h
+        s.profile = 1 if self.profile else 0
+        s.stop = _addr(self.stop)
+        self._system = s
+        self._address = ctypes.addressof(s)
+
+    def run(
+        self,
+        first_step: int,
+        steps: int,
+        row0: int = 0,
+        clamp: Callable[[int, np.ndarray, float], None] | None = None,
+    ) -> BlockResult:
+        if clamp is not None:
+            raise ValueError("the C kernel cannot change inputs: use the Python stepper")
+        done = _stepper.run_block(self._address, first_step, steps, row0)
+        s = self._system
+        if s.fail_unit >= 0:
+            failure = Failure(self.io[s.fail_unit].name, CALLS[s.fail_call], int(s.fail_status))
+            return BlockResult(done, failure)
+        ended = self.io[s.ended_unit].name if s.ended_unit >= 0 else None
+        return BlockResult(done, None, ended, bool(s.stopped))
+
+    def call_seconds(self) -> dict[str, float]:
+        if not self.profile:
+            return {}
+        return {io.name: float(cu.call_seconds) for io, cu in zip(self.io, self._units)}
+
+
+class PythonStepper(Stepper):
+    """The same loop in Python through ctypes function pointers (reference and fallback)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._prepared = []
+        real_mv = _view(self.real)
+        int_mv = _view(self.ints) if len(self.ints) else None
+        for io in self.io:
+            u = io.layout.unit
+            setters = [u.set_real_fn, u.set_int_fn, u.set_bool_fn]
+            getters = [u.get_real_fn, u.get_int_fn, u.get_bool_fn]
+            pre = []
+            for k in range(N_KINDS):
+                if len(io.in_vr[k]):
+                    pairs = [(j, int(s)) for j, s in enumerate(io.in_src[k])]
+                    src_mv = real_mv if k == 0 else int_mv
+                    pre.append(
+                        [
+                            setters[k],
+                            _addr(io.in_vr[k]),
+                            len(io.in_vr[k]),
+                            _addr(io.in_bufs[k]),
+                            CALLS[k],
+                            _view(io.in_bufs[k]).cast("B"),
+                            _view(io.in_last[k]).cast("B"),
+                            _view(io.in_bufs[k]),
+                            src_mv,
+                            pairs,
+                        ]
+                    )
+            primed = [False] * len(pre)
+            post = []
+            for k in range(N_KINDS):
+                if len(io.out_vr[k]):
+                    base = self.real if k == 0 else self.ints
+                    post.append(
+                        (
+                            getters[k],
+                            _addr(io.out_vr[k]),
+                            len(io.out_vr[k]),
+                            _addr(base, io.out_offset[k]),
+                            CALLS[4 + k],
+                        )
+                    )
+            self._prepared.append(
+                (io.name, u.component, io.step_every, pre, primed, u.do_step_fn, post, u)
+            )
+
+    def run(
+        self,
+        first_step: int,
+        steps: int,
+        row0: int = 0,
+        clamp: Callable[[int, np.ndarray, float], None] | None = None,
+    ) -> BlockResult:
+        """Steps ``first_step ..`` into block rows ``row0 ..``. ``clamp(unit index, gathered
+        Real inputs, t)`` may change a unit's inputs before they are set (limits)."""
+        t0, h = self.t0, self.h
+        real, ints, block = self.real, self.ints, self.block
+        n_real = len(real)
+        has_ints = len(ints) > 0
+        stop = _view(self.stop)  # a memoryview's item is a plain int: nothing allocated
+        ended: str | None = None
+        for r in range(steps):
+            n = first_step + r
+            t = t0 + n * h
+            row = row0 + r
+            for ui, (name, comp, every, pre, primed, do_step, post, unit) in enumerate(
+                self._prepared
+            ):
+                if every > 1 and n % every:
+                    continue
+                for i, (fn, vr, cnt, buf, call, new, last, dst, src, pairs) in enumerate(pre):
+                    for j, s in pairs:
+                        dst[j] = src[s]
+                    if clamp is not None and i == 0 and call == "fmi2SetReal":
+                        clamp(ui, self.io[ui].in_bufs[0], t)
+                    if primed[i] and new == last:
+                        continue
+                    st = fn(comp, vr, cnt, buf)
+                    if st > 1:
+                        return BlockResult(r, Failure(name, call, st))
+                    last[:] = new
+                    primed[i] = True
+                st = do_step(comp, t, h * every, 1)
+                if st > 1:
+                    if st != 2 or not unit.wants_to_terminate():
+                        return BlockResult(r, Failure(name, "fmi2DoStep", st))
+                    ended = ended or name  # finish this step for everyone, then stop
+                for fn, vr, cnt, buf, call in post:
+                    st = fn(comp, vr, cnt, buf)
+                    if st > 1:
+                        return BlockResult(r, Failure(name, call, st))
+            block[row, :n_real] = real
+            if has_ints:
+                block[row, n_real:] = ints
+            if ended is not None:
+                return BlockResult(r + 1, None, ended)
+            if stop[0]:
+                return BlockResult(r + 1, stopped=True)
+        return BlockResult(steps)
+
+
+def make_stepper(*args: Any, kernel: str = "auto", **kwargs: Any) -> Stepper:
+    """``kernel``: ``"c"``, ``"python"`` or ``"auto"`` (C when built)."""
+    if kernel == "c" or (kernel == "auto" and _stepper is not None):
+        if _stepper is None:
+            raise RuntimeError("the C stepping kernel is not built (reinstall with a C compiler)")
+        return CStepper(*args, **kwargs)
+    return PythonStepper(*args, **kwargs)
+
+
+def kernel_available() -> bool:
+    return _stepper is not None

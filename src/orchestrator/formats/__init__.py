@@ -1,0 +1,1 @@
+"""Exchange formats beyond the scenario file: SSP export."""

@@ -1,0 +1,392 @@
+"""Checks of a scenario against its FMUs' model descriptions, all problems at once."""
+
+from __future__ import annotations
+
+import difflib
+import math
+import zipfile
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree
+
+from fmpy.model_description import ModelDescription, ModelVariable
+
+from orchestrator.errors import InputError, Problem
+from orchestrator.fmi.unit import (
+    ModuleFiles,
+    bundled_modules,
+    host_module,
+    load_description,
+    missing_binary,
+    unit_of,
+)
+from orchestrator.scenario.contract import check_contract, load_contract
+from orchestrator.scenario.limits import check_limits
+from orchestrator.scenario.model import Scenario, Signal
+
+__all__ = ["check_scenario", "load_descriptions", "stop_time_of"]
+
+
+def load_descriptions(
+    scenario: Scenario,
+) -> tuple[dict[str, ModelDescription], list[Problem]]:
+    """Every unit's model description; a problem for each FMU that cannot be used here."""
+    descriptions: dict[str, ModelDescription] = {}
+    problems: list[Problem] = []
+    src = scenario.source
+    modules: dict[str, tuple[str, ModuleFiles]] = {}  # module -> (first FMU with it, files)
+    for name in scenario.fmus:
+        key = ("fmus", name, "fmu")
+        if key in scenario.pruned:
+            continue  # its problem is already reported
+        path = scenario.fmu_path(name)
+        message = _unusable(path)
+        version = fmi_version(path) if message is None else None
+        if version is not None and version != "2.0":
+            message = f"FMI {version} FMU; FMI 2.0 is required"
+        md = None
+        if message is None:
+            try:
+                md = load_description(path)
+            except InputError as e:
+                message = str(e)
+        if md is not None:
+            message = _not_fmi2_cs(path, md) or _module_clash(path, modules)
+        if message is not None:
+            problems.append(src.problem(key, message))
+        elif md is not None:
+            descriptions[name] = md
+    return descriptions, problems
+
+
+def _unusable(path: Path) -> str | None:
+    if path.is_dir():
+        return f"{path} is a folder, not an FMU file"
+    if not path.is_file():
+        hint = " (run `make fmus` to build the project's FMUs)" if "fmus" in path.parts else ""
+        return f"FMU file not found: {path}{hint}"
+    if not zipfile.is_zipfile(path):
+        return f"{path}: not an FMU (an FMU is a zip archive)"
+    return None
+
+
+def fmi_version(path: Path) -> str | None:
+    """The fmiVersion attribute of the FMU's model description (read before fmpy parses it)."""
+    try:
+        with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+            for _event, root in ElementTree.iterparse(f, events=("start",)):
+                return root.get("fmiVersion")
+    except (KeyError, OSError, ElementTree.ParseError, zipfile.BadZipFile):
+        return None
+    return None
+
+
+def _not_fmi2_cs(path: Path, md: ModelDescription) -> str | None:
+    if md.fmiVersion != "2.0":
+        return f"FMI {md.fmiVersion} FMU; FMI 2.0 is required"
+    if md.coSimulation is None:
+        return "FMU does not support co-simulation (it is model exchange only)"
+    return missing_binary(path, md)
+
+
+def _module_clash(path: Path, seen: dict[str, tuple[str, ModuleFiles]]) -> str | None:
+    """Two pythonfmu FMUs (or an FMU and this process) with different code under one name."""
+    clashes = []
+    for module, files in bundled_modules(path).items():
+        if module in seen:
+            other, theirs = seen[module]
+            if theirs != files and other != str(path) and other != "":
+                seen[module] = ("", {})  # one message per module name
+                clashes.append(
+                    f"Python module {module!r} differs between {other} and {path}: pythonfmu "
+                    f"FMUs share one interpreter, so {path.name} would run the code of "
+                    f"{Path(other).name}; rename one of them (or rebuild both from the same "
+                    "sources)"
+                )
+            continue
+        seen[module] = (str(path), files)
+        host = host_module(module)
+        if host is not None:
+            root, ours = host
+            stale = sorted(rel for rel, digest in files.items() if ours.get(rel) != digest)
+            if stale:
+                seen[module] = ("", {})  # one message per module name
+                clashes.append(
+                    f"Python module {module!r} bundled in {path} differs from the one this "
+                    f"process already runs ({root}; first difference: {stale[0]}): the FMU would "
+                    f"run that one; rebuild the FMU (make fmus)"
+                )
+    return "; ".join(clashes) or None
+
+
+def _variables(md: ModelDescription) -> dict[str, ModelVariable]:
+    return {v.name: v for v in md.modelVariables}
+
+
+def _type_ok(var: ModelVariable, value: Any) -> str | None:
+    t = var.type
+    if t == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"expects a number (Real), got {value!r}"
+        if not math.isfinite(float(value)):
+            return f"expects a finite number, got {value!r}"
+    elif t in ("Integer", "Enumeration"):
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"expects an integer, got {value!r}"
+    elif t == "Boolean":
+        if not isinstance(value, bool):
+            return f"expects true or false, got {value!r}"
+    elif t == "String":
+        if not isinstance(value, str):
+            return f"expects a string, got {value!r}"
+    if t in ("Real", "Integer", "Enumeration"):
+        return _range_ok(var, float(value))
+    return None
+
+
+def _range_ok(var: ModelVariable, value: float) -> str | None:
+    lo, hi = _bound(var.min), _bound(var.max)
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        shown = f"[{var.min if lo is not None else '-inf'}, {var.max if hi is not None else 'inf'}]"
+        return f"{value:g} is outside the declared range {shown}"
+    return None
+
+
+def _bound(b: Any) -> float | None:
+    try:
+        return None if b is None else float(b)
+    except (TypeError, ValueError):
+        return None
+
+
+def stop_time_of(scenario: Scenario, cycle_duration: float | None) -> float | None:
+    if scenario.stop_time is not None:
+        return scenario.stop_time
+    if cycle_duration is not None:
+        return scenario.start_time + cycle_duration
+    return None
+
+
+def check_scenario(
+    scenario: Scenario,
+    descriptions: dict[str, ModelDescription],
+    cycle_duration: float | None = None,
+) -> list[Problem]:
+    """Everything that can be known wrong before a step is taken.
+
+    Parts of the scenario that failed validation (``scenario.pruned``) and units whose FMU could
+    not be loaded are left out, so that one mistake gives one message, not a trail of them.
+    """
+    c = _Checker(scenario, descriptions)
+    c.contracts()
+    c.values()
+    c.connections()
+    c.signals()
+    c.timing(cycle_duration)
+    if not c.pruned(("limits",)):
+        c.problems += check_limits(scenario, c.vars)
+    return c.problems
+
+
+class _Checker:
+    def __init__(self, scenario: Scenario, descriptions: dict[str, ModelDescription]) -> None:
+        self.s = scenario
+        self.src = scenario.source
+        self.md = descriptions
+        self.vars = {name: _variables(md) for name, md in descriptions.items()}
+        self.problems: list[Problem] = []
+
+    def add(self, key: tuple[Any, ...], message: str) -> None:
+        self.problems.append(self.src.problem(key, message))
+
+    def pruned(self, *keys: tuple[Any, ...]) -> bool:
+        return any(k in self.s.pruned for k in keys)
+
+    def lookup(
+        self, sig: Signal, key: tuple[Any, ...], causality: str | None = None
+    ) -> ModelVariable | None:
+        if sig.unit not in self.s.fmus:
+            units = ", ".join(self.s.fmus)
+            self.add(key, f"no unit {sig.unit!r} (units: {units})" + _close(sig.unit, self.s.fmus))
+            return None
+        if sig.unit not in self.vars:
+            return None  # its FMU already failed to load
+        variables = self.vars[sig.unit]
+        var = variables.get(sig.var)
+        if var is None:
+            model = self.md[sig.unit].modelName
+            wanted = [n for n, v in variables.items() if causality in (None, v.causality)]
+            near = _close(sig.var, wanted) or _close(sig.var, variables)
+            self.add(key, f"{sig.unit} ({model}) has no variable {sig.var!r}{near}")
+        return var
+
+    def contracts(self) -> None:
+        """Each unit that declares a contract honours it (contracts/NAME.yaml)."""
+        for name, spec in self.s.fmus.items():
+            if spec.contract is not None and not self.pruned(("fmus", name, "contract")):
+                self.problems += _contract_problems(self.s, name, spec.contract, self.md.get(name))
+
+    def values(self) -> None:
+        """``parameters`` and ``start``: existing variables of the right kind, type and range."""
+        for name, spec in self.s.fmus.items():
+            variables = self.vars.get(name)
+            if variables is None:
+                continue
+            for section, causality in (("parameters", "parameter"), ("start", "input")):
+                for pname, value in getattr(spec, section).items():
+                    key: tuple[Any, ...] = ("fmus", name, section, pname)
+                    var = variables.get(pname)
+                    if var is None:
+                        near = _close(pname, variables)
+                        self.add(key, f"{name} has no variable {pname!r}{near}")
+                    elif var.causality != causality:
+                        self.add(key, f"{pname} is {_a(var.causality)}, not {_a(causality)}")
+                    elif msg := _type_ok(var, value):
+                        self.add(key, msg)
+
+    def connections(self) -> None:
+        fed: dict[str, int] = {}
+        for i, conn in enumerate(self.s.connections):
+            key: tuple[Any, ...] = ("connections", i)
+            a = self.lookup(conn.src, key, "output")
+            b = self.lookup(conn.dst, key, "input")
+            if a is not None and a.causality != "output":
+                self.add(key, f"{conn.src} is {_a(a.causality)}, not an output")
+            if b is not None and b.causality != "input":
+                self.add(key, f"{conn.dst} is {_a(b.causality)}, not an input")
+            if a is not None and b is not None:
+                self._compatible(key, conn.src, a, conn.dst, b)
+            dst = str(conn.dst)
+            if dst in fed:
+                self.add(key, f"{dst} is already fed by connections[{fed[dst]}]")
+            else:
+                fed[dst] = i
+        if not self.pruned(("connections",)):
+            self._inputs(fed)
+
+    def _compatible(
+        self, key: tuple[Any, ...], sa: Signal, a: ModelVariable, sb: Signal, b: ModelVariable
+    ) -> None:
+        ta = "Integer" if a.type == "Enumeration" else a.type
+        tb = "Integer" if b.type == "Enumeration" else b.type
+        if ta != tb:
+            self.add(key, f"type mismatch: {sa} is {a.type}, {sb} is {b.type}")
+        elif ta == "String":
+            self.add(key, "String connections are not supported")
+        else:
+            ua, ub = unit_of(a), unit_of(b)
+            if ua and ub and ua != ub:
+                self.add(key, f"unit mismatch: {sa} is in {ua}, {sb} in {ub}")
+
+    def _inputs(self, fed: dict[str, int]) -> None:
+        """Every input is connected or held at a value the scenario states (docs/scenarios.md)."""
+        for name, spec in self.s.fmus.items():
+            if name not in self.md or self.pruned(("fmus", name, "start")):
+                continue
+            for var in self.md[name].modelVariables:
+                if var.causality != "input":
+                    continue
+                signal = f"{name}.{var.name}"
+                if signal in fed and var.name in spec.start:
+                    self.add(
+                        ("fmus", name, "start", var.name),
+                        f"{signal} is connected (connections[{fed[signal]}]); "
+                        "a start value for it would be overwritten at every step",
+                    )
+                elif signal not in fed and var.name not in spec.start:
+                    self.add(
+                        ("fmus", name),
+                        f"input {var.name} is not connected: connect it, or hold it constant "
+                        f"with fmus.{name}.start.{var.name} (the FMU's default is {var.start})",
+                    )
+
+    def signals(self) -> None:
+        """The cycle parameter, the metric signals and the recorded variables."""
+        s = self.s
+        if s.cycle is not None and not self.pruned(("cycle_parameter",)):
+            key: tuple[Any, ...] = ("cycle_parameter",)
+            var = self.lookup(s.cycle_parameter, key)
+            if var is not None and not (var.type == "String" and var.causality == "parameter"):
+                self.add(key, f"{s.cycle_parameter} must be a String parameter")
+        any_type = ("Real", "Integer", "Enumeration", "Boolean")
+        for path, sig in s.metrics.signals():
+            real_only = path[0] in ("velocity", "dyno_speed", "torque", "distance")
+            self._output(sig, ("metrics", *path), ("Real",) if real_only else any_type)
+        if isinstance(s.record.variables, list):
+            for i, text in enumerate(s.record.variables):
+                key = ("record", "variables", i)
+                try:
+                    sig = Signal.parse(text)
+                except ValueError as e:
+                    self.add(key, str(e))
+                    continue
+                self._output(sig, key, ("Real", "Integer", "Enumeration", "Boolean"))
+
+    def _output(self, sig: Signal, key: tuple[Any, ...], types: tuple[str, ...]) -> None:
+        var = self.lookup(sig, key, "output")
+        if var is None:
+            return
+        if var.causality != "output":
+            self.add(key, f"{sig} is {_a(var.causality)}; only outputs are recorded and compared")
+        elif var.type not in types:
+            self.add(key, f"{sig} is a {var.type} output; expected {' or '.join(types)}")
+
+    def timing(self, cycle_duration: float | None) -> None:
+        s = self.s
+        if self.pruned(("step",), ("start_time",), ("stop_time",), ("cycle",)):
+            return
+        if s.cycle is not None and cycle_duration is None and s.stop_time is None:
+            return  # the cycle did not load: its problem is already reported
+        stop = stop_time_of(s, cycle_duration)
+        if stop is None:
+            self.add(("stop_time",), "required when no cycle is given")
+            return
+        if stop <= s.start_time:
+            self.add(("stop_time",), f"{stop} is not after start_time {s.start_time}")
+            return
+        n = (stop - s.start_time) / s.step
+        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
+            self.add(
+                ("step",),
+                f"step {s.step} s does not divide the run {s.start_time}..{stop} s "
+                "into whole steps",
+            )
+        for name, spec in s.fmus.items():
+            if spec.step_multiple > 1 and round(n) % spec.step_multiple:
+                self.add(
+                    ("fmus", name, "step_multiple"),
+                    f"{spec.step_multiple} does not divide the run's {round(n)} steps",
+                )
+        if self.pruned(("record",), ("record", "interval")):
+            return
+        k = s.record.interval / s.step
+        if abs(k - round(k)) > 1e-6 * max(1.0, k) or round(k) < 1:
+            self.add(
+                ("record", "interval"),
+                f"{s.record.interval} s is not a whole number of steps of {s.step} s",
+            )
+
+
+def _a(word: str) -> str:
+    return f"an {word}" if word[:1] in "aeiou" else f"a {word}"
+
+
+def _contract_problems(
+    scenario: Scenario, unit: str, name: str, md: ModelDescription | None
+) -> list[Problem]:
+    key = ("fmus", unit, "contract")
+    try:
+        contract = load_contract(name)
+    except InputError as e:
+        return [scenario.source.problem(key, str(e))]
+    if md is None:
+        return []  # the FMU did not load; that problem is reported already
+    return [
+        scenario.source.problem(key, f"{unit} ({md.modelName}) breaks the {name} contract: {msg}")
+        for msg in check_contract(contract, md)
+    ]
+
+
+def _close(name: str, names: Any) -> str:
+    near = difflib.get_close_matches(name, list(names), n=1, cutoff=0.6)
+    return f" (did you mean {near[0]!r}?)" if near else ""

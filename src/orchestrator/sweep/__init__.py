@@ -1,0 +1,1 @@
+"""Sweeps: the variants of a scenario, run in a process pool or on a Dask cluster."""
