@@ -69,8 +69,8 @@ def test_absent_when_not_a_terminal_or_quiet():
 
 def _run_with_stderr(scenario: Path, out: Path, stream, monkeypatch) -> int:
     """``orchestrate`` in-process, stderr on ``stream``, the bar's delay taken away."""
-    from orchestrator.observers import progress
     from orchestrator.cli import main
+    from orchestrator.observers import progress
 
     monkeypatch.setattr(progress, "DELAY_S", 0.0)
     monkeypatch.setattr(sys, "stderr", stream)
