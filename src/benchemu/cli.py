@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from canbridge import CanBridgeError, load_network, open_bus
+from orchestrator.logs import to_stderr
 from orchestrator.realtime import set_priority
 
 from .emulator import BenchEmulator
@@ -93,6 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    with to_stderr():  # the orchestrator's log records (its real-time pacer) on stderr
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         params = _scenario_params(args.scenario, args.overrides)
         network = load_network(args.dbc or default_dbc())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
 import traceback
@@ -20,6 +21,7 @@ from typing import Any
 from . import cli_plot, cli_sweep, cmd_cycles, cmd_ssp
 from .cliargs import add_run_options
 from .errors import OrchestratorError
+from .logs import to_stderr
 
 __all__ = ["main"]
 
@@ -148,8 +150,12 @@ def _main(argv: list[str]) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    # The library's log records (faults, limit clamps, warnings) on stderr, even with --quiet,
+    # which hides info notes only.
+    level = logging.WARNING if getattr(args, "quiet", False) else logging.INFO
     try:
-        return int(args.func(args))
+        with to_stderr(level):
+            return int(args.func(args))
     except OrchestratorError as e:
         if debug:
             traceback.print_exc()

@@ -4,14 +4,15 @@
 applies to and ``max``. On a unit's **input** (a command on its way to the bench) the limit
 clamps the value into [-max, max] before the unit is set, so a command out of range never
 reaches the CAN bridge and is never sent; each clamp is counted and the first of every episode is
-logged to stderr. On an **output** (a measurement) reaching ``max`` is a fault. ``faults`` lists
-Boolean outputs (``bridge.fault``) that end the run when they turn true. Either fault ends the run
-with status ``fault`` and the bridge, terminated, commands the safe state.
+logged (a warning of ``orchestrator.limits``: the CLI shows it on stderr). On an **output** (a
+measurement) reaching ``max`` is a fault. ``faults`` lists Boolean outputs (``bridge.fault``) that
+end the run when they turn true. Either fault ends the run with status ``fault`` and the bridge,
+terminated, commands the safe state.
 """
 
 from __future__ import annotations
 
-import sys
+import logging
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,8 @@ from .scenario import Scenario
 from .system import Plan
 
 __all__ = ["LimitGuard", "check_limits"]
+
+logger = logging.getLogger(__name__)
 
 
 def check_limits(
@@ -112,11 +115,16 @@ class LimitGuard:
             if c.first is None:
                 c.first = t
             if not c.on:
-                print(
-                    f"limit: {c.source} -> {c.signal} = {v:.6g} {c.unit} clamped to "
-                    f"{buf[c.pos]:.6g} ({c.name} limit {c.max:g}) at t = {t:.3f} s",
-                    file=sys.stderr,
-                    flush=True,
+                logger.warning(
+                    "limit: %s -> %s = %.6g %s clamped to %.6g (%s limit %g) at t = %.3f s",
+                    c.source,
+                    c.signal,
+                    v,
+                    c.unit,
+                    buf[c.pos],
+                    c.name,
+                    c.max,
+                    t,
                 )
             c.on = True
 

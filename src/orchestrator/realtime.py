@@ -18,7 +18,7 @@ schedule *slips* instead: it is moved to start now, and the time lost is added t
 live in arrays preallocated for ``capacity`` steps (a ring for longer runs): nothing is allocated
 per step.
 
-Overrun policy: ``count`` only counts; ``warn`` also prints (at most once a second);
+Overrun policy: ``count`` only counts; ``warn`` also logs a warning (at most once a second);
 ``abort`` also ends the run after ``abort_after`` overruns in a row.
 """
 
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import logging
 import os
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -38,6 +38,8 @@ __all__ = ["Pacer", "POLICIES", "reduce_timer_slack", "set_priority"]
 
 POLICIES = ("count", "warn", "abort")
 _PR_SET_TIMERSLACK = 29
+
+logger = logging.getLogger(__name__)
 
 
 def reduce_timer_slack(ns: int = 1000) -> bool:
@@ -64,8 +66,8 @@ def set_priority(priority: int) -> str | None:
     return None
 
 
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
+def _log_warning(text: str) -> None:
+    logger.warning("%s", text)
 
 
 class Pacer:
@@ -80,7 +82,7 @@ class Pacer:
         spin_us: float = 100.0,
         catch_up: bool = False,
         warmup: int = 1,
-        warn: Callable[[str], None] = _stderr,
+        warn: Callable[[str], None] = _log_warning,
         clock: Callable[[], int] = time.perf_counter_ns,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import gc
 import json
+import logging
 import math
 import os
 import shutil
 import signal
-import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -39,6 +39,8 @@ __all__ = [
     "default_out_dir",
     "prepare_out_dir",
 ]
+
+logger = logging.getLogger(__name__)
 
 
 def resolve_cycle(scenario: Scenario) -> DriveCycle | None:
@@ -216,8 +218,8 @@ def run_scenario(
         raise
     summary.update(run.summary(flag))
     _write_json(out / "summary.json", summary)
-    if run.fault:  # an error: printed even with quiet
-        _print_fault(run.fault)
+    if run.fault:  # an error: logged even with quiet
+        _log_fault(run.fault)
     return summary
 
 
@@ -433,7 +435,7 @@ def _hooks(
         gc.freeze()  # what exists now is never scanned again: shorter collector pauses
         problem = set_priority(rt.priority)
         if problem:
-            print(f"warning: {problem}; running at normal priority", file=sys.stderr)
+            logger.warning("warning: %s; running at normal priority", problem)
     guard = LimitGuard(scenario, plan, log) if scenario.limits.active else None
     if pacer is None and guard is None:
         return None, None
@@ -461,7 +463,7 @@ def _cycle_info(cycle: DriveCycle | None) -> dict[str, Any] | None:
     }
 
 
-def _print_fault(fault: RunFault) -> None:
-    print(f"fault: {fault}", file=sys.stderr)
-    for line in fault.log[-10:]:
-        print(f"  {fault.unit}: {line}", file=sys.stderr)
+def _log_fault(fault: RunFault) -> None:
+    """One record: the fault and the unit's last log lines under it."""
+    lines = [f"fault: {fault}", *(f"  {fault.unit}: {line}" for line in fault.log[-10:])]
+    logger.error("%s", "\n".join(lines))
