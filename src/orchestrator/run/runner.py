@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import gc
 import json
+import logging
 import math
 import os
 import shutil
 import signal
-import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -40,6 +40,8 @@ __all__ = [
     "default_out_dir",
     "prepare_out_dir",
 ]
+
+logger = logging.getLogger(__name__)
 
 
 def resolve_cycle(scenario: Scenario) -> DriveCycle | None:
@@ -199,8 +201,8 @@ def run_scenario(
     summary = run.summary(flag)
     data = summary.to_json()
     _write_json(out / "summary.json", data)
-    if run.fault:  # an error: printed even with quiet
-        _print_fault(run.fault)
+    if run.fault:  # an error: logged even with quiet
+        _log_fault(run.fault)
     return data
 
 
@@ -417,7 +419,7 @@ def _hooks(
         gc.freeze()  # what exists now is never scanned again: shorter collector pauses
         problem = set_priority(rt.priority)
         if problem:
-            print(f"warning: {problem}; running at normal priority", file=sys.stderr)
+            logger.warning("warning: %s; running at normal priority", problem)
     guard = LimitGuard(scenario, plan, log) if scenario.limits.active else None
     return pacer, guard
 
@@ -429,7 +431,7 @@ def _cycle_info(cycle: DriveCycle | None) -> CycleInfo | None:
     return CycleInfo(cycle.name, st.duration_s, round(st.distance_km, 4), st.max_speed_kmh)
 
 
-def _print_fault(fault: RunFault) -> None:
-    print(f"fault: {fault}", file=sys.stderr)
-    for line in fault.log[-10:]:
-        print(f"  {fault.unit}: {line}", file=sys.stderr)
+def _log_fault(fault: RunFault) -> None:
+    """One record: the fault and the unit's last log lines under it."""
+    lines = [f"fault: {fault}", *(f"  {fault.unit}: {line}" for line in fault.log[-10:])]
+    logger.error("%s", "\n".join(lines))
