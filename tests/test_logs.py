@@ -18,8 +18,8 @@ import pytest
 
 from orchestrator.cli import main
 from orchestrator.logs import to_stderr
-from orchestrator.run import prepare, run_scenario
-from orchestrator.sweep import SweepOptions, run_sweep
+from orchestrator.run.runner import prepare, run_scenario
+from orchestrator.sweep.runner import SweepOptions, run_sweep
 
 from .test_faults import with_fixture
 from .test_limits import LIMITS, with_limits
@@ -30,7 +30,7 @@ CLAMPED = ["start_time=10", "stop_time=11.5"]  # the launch at 11 s asks for mor
 def test_the_cli_handler_is_added_once_writes_to_the_stderr_of_the_moment_and_goes(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    log = logging.getLogger("orchestrator.limits")
+    log = logging.getLogger("orchestrator.cosim.limits")
     for _ in range(2):  # main() runs many times in one process (the tests)
         with to_stderr(), to_stderr():
             log.warning("limit: %s", "x")
@@ -61,7 +61,7 @@ def test_a_clamp_in_library_use_is_a_warning_record_and_no_print(
         s = run_scenario(prepare(path, CLAMPED), tmp_path / "out")
     assert s["status"] == "ok" and s["limits"]["testbed.dyno_torque_cmd"]["clamped_steps"] > 0
     assert capfd.readouterr() == ("", "")
-    clamps = [r for r in caplog.records if r.name == "orchestrator.limits"]
+    clamps = [r for r in caplog.records if r.name == "orchestrator.cosim.limits"]
     assert clamps and {r.levelno for r in clamps} == {logging.WARNING}
     first = clamps[0].getMessage()
     assert first.startswith("limit: roadload.dyno_torque_cmd -> testbed.dyno_torque_cmd = ")
@@ -77,7 +77,7 @@ def test_a_python_program_running_a_clamped_scenario_prints_nothing(
     program = (
         "import sys\n"
         "from pathlib import Path\n"
-        "from orchestrator.run import prepare, run_scenario\n"
+        "from orchestrator.run.runner import prepare, run_scenario\n"
         f"s = run_scenario(prepare(sys.argv[1], {CLAMPED!r}), Path(sys.argv[2]))\n"
         "assert s['limits']['testbed.dyno_torque_cmd']['clamped_steps'] > 0, s\n"
     )
@@ -107,7 +107,7 @@ def test_a_fault_in_library_use_is_one_error_record_and_no_print(
     assert s["status"] == "fault"
     assert capfd.readouterr() == ("", "")
     (record,) = [r for r in caplog.records if r.name.startswith("orchestrator")]
-    assert (record.name, record.levelno) == ("orchestrator.run", logging.ERROR)
+    assert (record.name, record.levelno) == ("orchestrator.run.runner", logging.ERROR)
     text = record.getMessage()
     assert text.startswith("fault: faulty: fmi2DoStep failed at t = 0.500 s: fmi2Discard\n")
     assert "\n  faulty: [" in text  # the unit's log lines under it, as the CLI showed them
