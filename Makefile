@@ -65,11 +65,14 @@ $(NATIVE): native/pythonfmu_native.py native/CMakeLists.txt | $(VENV)/.installed
 test: fmus
 	ruff check src models tests bench
 	mypy
+	lint-imports
 	pytest -q
 
+# lint-imports: the orchestrator's layers import only downward (pyproject.toml, importlinter)
 lint: install
 	ruff check src models tests bench
 	mypy
+	lint-imports
 
 # Benchmark (bench/README.md): the peer masters come from the `bench` extra; ecospy needs
 # Debian's libtbb12 (installed here when missing and apt-get is at hand) and its binaries +x.
