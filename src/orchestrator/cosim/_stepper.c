@@ -22,7 +22,8 @@ typedef int (*bool_status_fn)(void *, int, int *);
 
 enum { K_REAL = 0, K_INT = 1, K_BOOL = 2, N_KINDS = 3 };
 enum { CALL_SET = 0, CALL_DO_STEP = 3, CALL_GET = 4 }; /* set+kind, 3, get+kind */
-enum { FMI2_DISCARD = 2, FMI2_TERMINATED = 3 /* fmi2StatusKind */ };
+enum { FMI2_WARNING = 1, FMI2_DISCARD = 2 };   /* fmi2Status */
+enum { FMI2_TERMINATED = 3 };                 /* fmi2StatusKind */
 
 typedef struct {
     void *component;
@@ -112,18 +113,18 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                 if (u->set_primed[k] && memcmp(u->set_last[k], u->set_buf[k], bytes) == 0)
                     continue;
                 int st = u->set_fn[k](u->component, u->set_vr[k], (size_t)cnt, u->set_buf[k]);
-                if (st > 1)
+                if (st > FMI2_WARNING)
                     FAIL(i, CALL_SET + k, st);
                 memcpy(u->set_last[k], u->set_buf[k], bytes);
                 u->set_primed[k] = 1;
             }
             int st = u->do_step(u->component, t, s->h * (double)u->step_every, 1);
-            if (st > 1) {
+            if (st > FMI2_WARNING) {
                 /* fmi2Discard with fmi2Terminated set is the FMU's request to end the run:
                    finish this step for every unit, then stop. Anything else is a fault. */
                 int terminated = 0;
                 if (st != FMI2_DISCARD || u->bool_status == NULL ||
-                    u->bool_status(u->component, FMI2_TERMINATED, &terminated) > 1 || !terminated)
+                    u->bool_status(u->component, FMI2_TERMINATED, &terminated) > FMI2_WARNING || !terminated)
                     FAIL(i, CALL_DO_STEP, st);
                 if (s->ended_unit < 0)
                     s->ended_unit = i;
@@ -135,7 +136,7 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                 void *dst = k == K_REAL ? (void *)(real + u->get_offset[k])
                                         : (void *)(ints + u->get_offset[k]);
                 st = u->get_fn[k](u->component, u->get_vr[k], (size_t)cnt, dst);
-                if (st > 1)
+                if (st > FMI2_WARNING)
                     FAIL(i, CALL_GET + k, st);
             }
             if (s->profile)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from fmpy.fmi2 import fmi2Discard, fmi2Warning
 
 from orchestrator.cosim.system import Plan, UnitLayout
 
@@ -343,18 +344,18 @@ class PythonStepper(Stepper):
                     if primed[i] and new == last:
                         continue
                     st = fn(comp, vr, cnt, buf)
-                    if st > 1:
+                    if st > fmi2Warning:
                         return BlockResult(r, Failure(name, call, st))
                     last[:] = new
                     primed[i] = True
                 st = do_step(comp, t, h * every, 1)
-                if st > 1:
-                    if st != 2 or not unit.wants_to_terminate():
+                if st > fmi2Warning:
+                    if st != fmi2Discard or not unit.wants_to_terminate():
                         return BlockResult(r, Failure(name, "fmi2DoStep", st))
                     ended = ended or name  # finish this step for everyone, then stop
                 for fn, vr, cnt, buf, call in post:
                     st = fn(comp, vr, cnt, buf)
-                    if st > 1:
+                    if st > fmi2Warning:
                         return BlockResult(r, Failure(name, call, st))
             block[row, :n_real] = real
             if has_ints:

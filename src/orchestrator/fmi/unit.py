@@ -25,7 +25,14 @@ from typing import Any
 
 from fmpy import extract, platform, read_model_description, sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackFunctions,
+    fmi2Error,
+    fmi2Fatal,
+    fmi2Terminated,
+    fmi2Warning,
+)
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from orchestrator.errors import InputError, RunFault
@@ -47,7 +54,6 @@ _ARRAY_CALL = PYFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 _DO_STEP = PYFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
 _LOGGER = CFUNCTYPE(None, c_void_p, c_char_p, c_int, c_char_p, c_char_p)
 _BOOL_STATUS = PYFUNCTYPE(c_int, c_void_p, c_int, c_void_p)
-FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
 _LOOP_CALLS = (
     "fmi2SetReal",
     "fmi2GetReal",
@@ -58,8 +64,8 @@ _LOOP_CALLS = (
     "fmi2DoStep",
     "fmi2GetBooleanStatus",
 )
+# fmi2Status names by value (fmi2OK 0 ... fmi2Pending 5, as fmpy.fmi2 defines them)
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-_ERROR, _FATAL = 3, 4
 
 
 def load_description(path: Path) -> ModelDescription:
@@ -170,7 +176,7 @@ class FmuLog:
         label = STATUS[status] if 0 <= status < len(STATUS) else str(status)
         text = _readable((message or b"").decode("utf-8", "replace").rstrip())
         self.messages.setdefault(name, deque(maxlen=self._keep)).append(f"[{label}] {text}")
-        if status >= _ERROR:
+        if status >= fmi2Error:
             self.errors[name] = self.errors.get(name, 0) + 1
             self.error_count += 1
             self.last_error[name] = self.error_count
@@ -276,8 +282,8 @@ class Unit:
         if self.bool_status_fn is None:
             return False
         flag = ctypes.c_int(0)
-        status = self.bool_status_fn(self.component, FMI2_TERMINATED, ctypes.addressof(flag))
-        return status <= 1 and flag.value != 0
+        status = self.bool_status_fn(self.component, fmi2Terminated, ctypes.addressof(flag))
+        return status <= fmi2Warning and flag.value != 0
 
     def set_values(self, values: dict[str, Any]) -> None:
         """Set parameters or start values by name (setup only; not for the loop)."""
@@ -314,8 +320,8 @@ class Unit:
                 self.name, e.function, self._t0, status_name(e.status), self._log(), e.status
             ) from e
         except Exception as e:  # fmpy raises plain Exceptions: library not loaded, no instance
-            self.note_failure(_FATAL)
-            raise RunFault(self.name, call, self._t0, str(e), self._log(), _FATAL) from e
+            self.note_failure(fmi2Fatal)
+            raise RunFault(self.name, call, self._t0, str(e), self._log(), fmi2Fatal) from e
 
     def note_failure(self, status: int) -> None:
         """Remember the worst status, which decides what close() may still call.
@@ -326,7 +332,7 @@ class Unit:
         line leaves without the interpreter's clean-up (cli.main).
         """
         self.failed = max(self.failed, status)
-        if status >= _FATAL:
+        if status >= fmi2Fatal:
             global _fatal_seen
             _fatal_seen = True
             gc.disable()
@@ -352,8 +358,8 @@ class Unit:
         FMI 2.0 allows nothing after fmi2Fatal, only fmi2FreeInstance after fmi2Error, and
         fmi2Terminate before fmi2FreeInstance otherwise.
         """
-        if self.fmu is not None and self.failed < _FATAL:
-            calls = [] if self.failed >= _ERROR or self._terminated else [self.fmu.terminate]
+        if self.fmu is not None and self.failed < fmi2Fatal:
+            calls = [] if self.failed >= fmi2Error or self._terminated else [self.fmu.terminate]
             for call in calls + [self.fmu.freeInstance]:
                 try:
                     call()
