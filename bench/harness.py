@@ -30,8 +30,8 @@ from .synthetic import ROOT
 __all__ = ["Launcher", "Series", "deviation", "TOLERANCE"]
 
 # Largest deviation, relative to each signal's largest magnitude, at which two runs count as the
-# same trajectory: results.csv keeps 9 significant digits and the peers compute time from an
-# integer or accumulated clock (1e-12), while one step of coupling delay is about 3e-3.
+# same trajectory: the peers compute time from an integer or accumulated clock (1e-12), while one
+# step of coupling delay is about 3e-3.
 TOLERANCE = 1e-6
 
 

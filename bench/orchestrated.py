@@ -1,9 +1,9 @@
 """The orchestrator as a user runs it: ``run_scenario`` on the scenario file, results on disk.
 
 The loop time is the summary's ``wall_time_s`` (the master's stepping, observers included; setup
-is reported apart). The samples are read back from ``results.csv`` (9 significant digits), at the
-rows that fall on the sample interval, streaming so that reading does not add to the process's
-peak memory.
+is reported apart). The samples are read back from ``results.csv`` (every double exactly), at
+the rows that fall on the sample interval, streaming so that reading does not add to the
+process's peak memory.
 
 ``kernel="python"`` asks an orchestrator that has a compiled stepping kernel for its Python one
 (the ``orchestrator-py`` runner), to show what the kernel brings.

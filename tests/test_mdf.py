@@ -81,12 +81,19 @@ def test_header_holds_scenario_and_every_parameter(nedc_30s: Path, fmu_dir: Path
     assert str(name) == "scenario.json" and json.loads(bytes(data))["name"] == "nedc"
 
 
-def test_csv_and_mdf_hold_the_same_samples(nedc_30s: Path):
+def test_csv_and_mdf_hold_the_same_samples_bit_for_bit(nedc_30s: Path):
     csv = read_csv(nedc_30s / "results.csv")
     times, samples, _u = read_group(nedc_30s / "results.mf4", "recorded")
-    np.testing.assert_allclose(csv["time"], times, rtol=1e-9)
-    for name in ("roadload.v_vehicle", "testbed.dyno_speed", "driver.brake_pedal"):
-        np.testing.assert_allclose(csv[name], samples[name], rtol=1e-8, atol=1e-12)
+    assert set(csv) == {"time", *samples} and len(samples) > 10
+    # The bit patterns: equal only when every double is the same one (-0.0 is not 0.0).
+    np.testing.assert_array_equal(csv["time"].view(np.uint64), times.view(np.uint64))
+    for name, values in samples.items():
+        if values.dtype == np.float64:
+            np.testing.assert_array_equal(
+                csv[name].view(np.uint64), values.view(np.uint64), err_msg=name
+            )
+        else:  # an Integer or Boolean channel: the CSV's integer text, parsed as a double
+            np.testing.assert_array_equal(csv[name], values, err_msg=name)
 
 
 def test_unknown_format_is_a_located_error(nedc_scenario: Path, capsys):

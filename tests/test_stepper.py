@@ -152,10 +152,8 @@ def test_steppers_match_a_naive_fmpy_loop(launch_scenario, tmp_path: Path, kerne
         "powertrain.shaft_torque",
         "roadload.dyno_torque_cmd",
     ):
-        # results.csv keeps 9 significant digits: equal to that precision
-        np.testing.assert_allclose(
-            got[name][1:], [row[name] for row in ref], rtol=1e-8, err_msg=name
-        )
+        # results.csv reads back the doubles the master held: equal to the last bit
+        np.testing.assert_array_equal(got[name][1:], [row[name] for row in ref], err_msg=name)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -166,8 +164,8 @@ def test_step_multiple_steps_a_unit_every_kth_step(launch_scenario, tmp_path: Pa
     )
     got = results(tmp_path / kernel)
     ref = naive_run(scenario, cycle, STOP, {"driver": 10})
-    np.testing.assert_allclose(
-        got["roadload.omega_cm"][1:], [r["roadload.omega_cm"] for r in ref], rtol=1e-8
+    np.testing.assert_array_equal(
+        got["roadload.omega_cm"][1:], [r["roadload.omega_cm"] for r in ref]
     )
     pedal = got["driver.accel_pedal"]
     changes = np.nonzero(np.diff(pedal))[0] + 1  # rows where the pedal took a new value

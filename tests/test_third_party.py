@@ -10,6 +10,9 @@
   (v1 = 1, x1 = 0, x2 = 1: both outer springs and the middle one). The test asserts that
   bound, and that halving h halves the error (it is the coupling's O(h), not a wiring
   mistake, which would not shrink).
+* The Reference Feedthrough FMU with its inputs held at the extremes of double and Int32:
+  results.csv reads back the held values and equals results.mf4 bit for bit; its String output,
+  which neither format records, is named in a warning and in summary.json.
 * The C powertrain FMU in scenarios/nedc.yaml's powertrain slot (one line changed) gives the
   metrics of the pythonfmu EvPowertrain: the same equations in the same order in IEEE double,
   so we require agreement to 1e-9 relative (it is exact on this machine).
@@ -17,12 +20,16 @@
 
 from __future__ import annotations
 
+import csv
+import logging
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from fmpy import read_model_description, simulate_fmu
 
+from orchestrator.mdf import read_group
 from orchestrator.run import run_scenario
 from orchestrator.scenario import load_scenario
 
@@ -143,6 +150,75 @@ def test_openmodelica_subsystems_coupled_match_the_monolithic_model(tmp_path: Pa
     err_half, _ = _mass_spring(tmp_path, 5e-4)
     ratio = err / err_half
     assert np.all((ratio > 1.8) & (ratio < 2.2)), ratio  # first order in h
+
+
+# Held inputs of three Feedthrough units (each output is its input): (continuous, discrete, Int32).
+FEEDTHROUGH = {
+    "ft1": (0.1234567890123456, 1.7976931348623157e308, 2147483647),
+    "ft2": (5e-324, -0.0, -2147483648),
+    "ft3": (-1.7976931348623157e308, 2.2250738585072014e-308, 0),
+}
+
+
+def _feedthrough_scenario(tmp: Path) -> Path:
+    fmu = str(reference_fmu("Feedthrough"))
+    fmus = {
+        name: {
+            "fmu": fmu,
+            "start": {
+                "Float64_continuous_input": cont,
+                "Float64_discrete_input": disc,
+                "Int32_input": i32,
+                "Boolean_input": i32 > 0,
+                "Enumeration_input": 2,
+                "String_input": f"held by {name}",
+            },
+        }
+        for name, (cont, disc, i32) in FEEDTHROUGH.items()
+    }
+    scenario = {
+        "name": "feedthrough",
+        "stop_time": 1.0,
+        "step": 0.1,
+        "record": {"interval": 0.1, "format": ["mf4", "csv"]},
+        "fmus": fmus,
+    }
+    path = tmp / "feedthrough.yaml"
+    path.write_text(yaml.safe_dump(scenario))  # writes 5e-324 as 5.0e-324, which it reads back
+    return path
+
+
+def test_csv_reads_back_the_extremes_and_equals_the_mdf(tmp_path: Path, caplog) -> None:
+    caplog.set_level(logging.WARNING, logger="orchestrator")
+    s = run_scenario(load_scenario(_feedthrough_scenario(tmp_path)), tmp_path / "out", quiet=True)
+    assert s["status"] == "ok"
+    with open(tmp_path / "out" / "results.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    names = [h.split(" [")[0] for h in rows[0]]
+    text = {n: [r[i] for r in rows[1:]] for i, n in enumerate(names)}
+    assert len(text["time"]) == 11
+    bits = np.uint64  # compare bit patterns: -0.0 is not 0.0
+    for name, (cont, disc, i32) in FEEDTHROUGH.items():
+        for var, value in (("continuous", cont), ("discrete", disc)):
+            got = np.array([float(v) for v in text[f"{name}.Float64_{var}_output"]])
+            np.testing.assert_array_equal(got.view(bits), np.full(11, value).view(bits))
+        assert text[f"{name}.Int32_output"] == [str(i32)] * 11  # digits, not 2.14748365e+09
+        assert text[f"{name}.Boolean_output"] == ["1" if i32 > 0 else "0"] * 11
+        assert text[f"{name}.Enumeration_output"] == ["2"] * 11
+    times, samples, _units = read_group(tmp_path / "out" / "results.mf4", "recorded")
+    assert set(samples) == set(names[1:])
+    np.testing.assert_array_equal(np.array(text["time"], dtype=float).view(bits), times.view(bits))
+    for name, values in samples.items():
+        got = np.array(text[name], dtype=float)
+        if values.dtype == np.float64:
+            np.testing.assert_array_equal(got.view(bits), values.view(bits), err_msg=name)
+        else:
+            np.testing.assert_array_equal(got.astype(np.int64), values, err_msg=name)
+    strings = [f"{n}.String_output" for n in FEEDTHROUGH]
+    assert not set(strings) & set(names)
+    assert s["results"]["not_recorded"] == strings
+    warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any(all(n in m for n in strings) for m in warned), warned
 
 
 def test_reference_fmu_in_the_powertrain_slot_is_refused(tmp_path: Path, capsys) -> None:

@@ -2,16 +2,23 @@
 
 Names, units and descriptions of the recorded signals come from the FMUs' model descriptions, the
 one place they are defined; the MDF header also carries every parameter each unit ran with.
+
+String outputs are not recorded: the master's block holds numbers only (reading strings would
+take an ``fmi2GetString`` per unit per recorded row in the stepping loop). A run that records
+``outputs`` names the ones it leaves out in a warning at its start and in ``summary.json``
+(``results.not_recorded``); listing one in ``record.variables`` is a scenario error.
 """
 
 from __future__ import annotations
 
 import json
+import logging
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from fmpy.model_description import ModelVariable
+from fmpy.model_description import ModelDescription, ModelVariable
 
 from .fmu import Unit, unit_of
 from .mdf import MdfChannel, MdfGroup, MdfRecorder, header_comment, read_group, read_header
@@ -20,7 +27,16 @@ from .recorder import CsvRecorder
 from .scenario import MetricsSpec, Scenario, Signal
 from .system import Plan
 
-__all__ = ["Recorder", "open_recorders", "metric_signals", "metrics_from_mdf", "MDF_NAME"]
+__all__ = [
+    "Recorder",
+    "open_recorders",
+    "metric_signals",
+    "metrics_from_mdf",
+    "unrecorded_outputs",
+    "MDF_NAME",
+]
+
+logger = logging.getLogger(__name__)
 
 MDF_NAME = "results.mf4"
 CSV_NAME = "results.csv"
@@ -104,6 +120,20 @@ def _record_columns(scenario: Scenario, plan: Plan) -> list[str]:
     return [str(Signal.parse(v)) for v in scenario.record.variables]
 
 
+def unrecorded_outputs(
+    scenario: Scenario, descriptions: Mapping[str, ModelDescription]
+) -> list[str]:
+    """The outputs ``record.variables: outputs`` leaves out: every String output, ``unit.var``."""
+    if scenario.record.variables != "outputs":
+        return []  # an explicit list holds numeric outputs only (check.py refuses the others)
+    return [
+        f"{name}.{v.name}"
+        for name, md in descriptions.items()
+        for v in md.modelVariables
+        if v.causality == "output" and v.type == "String"
+    ]
+
+
 def open_recorders(
     out: Path,
     scenario: Scenario,
@@ -113,6 +143,11 @@ def open_recorders(
     params: dict[str, dict[str, Any]],
 ) -> list[Recorder]:
     cols = _record_columns(scenario, plan)
+    left_out = unrecorded_outputs(scenario, {n: u.md for n, u in units.items()})
+    if left_out:
+        logger.warning(
+            "not recorded (String outputs; the results hold numbers only): %s", ", ".join(left_out)
+        )
     k = int(round(scenario.record.interval / scenario.step))
     recorders: list[Recorder] = []
     if "mf4" in scenario.record.formats:
@@ -142,9 +177,11 @@ def open_recorders(
             )
         )
     if "csv" in scenario.record.formats:
-        col_units = [unit_of(_variable(units, c)) for c in cols]
+        variables = [_variable(units, c) for c in cols]
+        col_units = [unit_of(v) for v in variables]
+        types = [v.type for v in variables]
         recorders.append(
-            CsvRecorder(out / CSV_NAME, cols, col_units, [plan.column(c) for c in cols], k)
+            CsvRecorder(out / CSV_NAME, cols, col_units, [plan.column(c) for c in cols], types, k)
         )
     return recorders
 

@@ -25,7 +25,7 @@ from .master import Master, Observer, StepHooks, StepOutcome
 from .metrics import MetricsObserver
 from .progress import ProgressObserver
 from .realtime import Pacer, set_priority
-from .results import Recorder, open_recorders
+from .results import Recorder, open_recorders, unrecorded_outputs
 from .scenario import Scenario, load_scenario_partial, sort_problems
 from .stepper import CStepper
 from .system import Plan, plan_system
@@ -200,6 +200,7 @@ def run_scenario(
             "rows": 0,
             "record_interval_s": scenario.record.interval,
             "block_steps": scenario.record.block_steps,
+            "not_recorded": unrecorded_outputs(scenario, prep.descriptions),
         },
     }
     _write_json(out / "scenario.json", scenario.model_dump(mode="json"))
@@ -365,6 +366,7 @@ class _Run:
                 "rows": self.recorders[0].rows if self.recorders else 0,
                 "record_interval_s": s.record.interval,
                 "block_steps": s.record.block_steps,
+                "not_recorded": unrecorded_outputs(s, self.prep.descriptions),
             },
         }
         if self.profile and self.master is not None:
