@@ -44,7 +44,7 @@ AT_END = [
     "delayed_connections",
 ]
 METRIC_EXTRAS = ["full_load_intervals", "events", "event_counts"]  # after metric_times_s
-RESULTS = ["mf4", "rows", "record_interval_s", "block_steps"]
+RESULTS = ["mf4", "rows", "record_interval_s", "block_steps", "not_recorded"]
 CYCLE = ["name", "duration_s", "distance_km", "max_speed_kmh"]
 TIMING = ["fmu_calls_s", "master_s"]
 

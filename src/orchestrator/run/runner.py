@@ -27,7 +27,7 @@ from orchestrator.fmi.unit import FmuLog, Unit
 from orchestrator.observers.metrics import MetricsObserver
 from orchestrator.observers.progress import ProgressObserver
 from orchestrator.observers.tracecheck import TraceCheckObserver
-from orchestrator.results.recorders import Recorder, open_recorders
+from orchestrator.results.recorders import Recorder, open_recorders, unrecorded_outputs
 from orchestrator.run.summary import CycleInfo, ResultFiles, RunEnd, RunSummary, Timing
 from orchestrator.scenario.check import check_scenario, load_descriptions, stop_time_of
 from orchestrator.scenario.model import Scenario, load_scenario_partial, sort_problems
@@ -185,7 +185,7 @@ def run_scenario(
     scenario = prep.scenario
     out = out or default_out_dir(scenario)
     prepare_out_dir(out, overwrite)
-    summary = RunSummary(scenario.name, RunStatus.RUNNING, _result_files(scenario))
+    summary = RunSummary(scenario.name, RunStatus.RUNNING, _result_files(prep))
     _write_json(out / "scenario.json", scenario.model_dump(mode="json"))
     _write_json(out / "summary.json", summary.to_json())
     flag = StopFlag()
@@ -358,7 +358,7 @@ class _Run:
             timing=timing,
         )
         rows = self.recorders[0].rows if self.recorders else 0
-        return RunSummary(s.name, status, _result_files(s, rows), steps, end)
+        return RunSummary(s.name, status, _result_files(self.prep, rows), steps, end)
 
     def _kernel_name(self) -> str | None:
         if self.master is None:
@@ -366,10 +366,13 @@ class _Run:
         return "c" if isinstance(self.master.stepper, CStepper) else "python"
 
 
-def _result_files(s: Scenario, rows: int = 0) -> ResultFiles:
-    """``results.mf4`` and/or ``results.csv``, for the formats the scenario records."""
+def _result_files(prep: Prepared, rows: int = 0) -> ResultFiles:
+    """``results.mf4`` and/or ``results.csv``, for the formats the scenario records, and the
+    outputs none of them holds."""
+    s = prep.scenario
     files = {fmt: f"results.{fmt}" for fmt in s.record.formats}
-    return ResultFiles(files, s.record.interval, s.record.block_steps, rows)
+    left_out = unrecorded_outputs(s, prep.descriptions)
+    return ResultFiles(files, s.record.interval, s.record.block_steps, rows, left_out)
 
 
 def _write_json(path: Path, data: Any) -> None:

@@ -25,6 +25,7 @@ class ResultFiles:
     record_interval_s: float
     block_steps: int
     rows: int = 0
+    not_recorded: list[str] = field(default_factory=list)  # String outputs: no format holds them
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -32,6 +33,7 @@ class ResultFiles:
             "rows": self.rows,
             "record_interval_s": self.record_interval_s,
             "block_steps": self.block_steps,
+            "not_recorded": list(self.not_recorded),
         }
 
 
