@@ -7,9 +7,9 @@ are stepped in listing order, and a connection that points back to a unit alread
 the value its source produced in the previous step (one step of delay). ``orchestrate check``
 prints the order and those delayed connections.
 
-All numeric outputs of all units live in two flat buffers, one float64 (Real) and one int32 (Integer and
-Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are a contiguous slice of them, which is where ``fmi2GetReal``
-writes directly. A unit's inputs are gathered from those buffers by index.
+All numeric outputs of all units live in two flat buffers, one float64 (Real) and one int32
+(Integer and Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are
+a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are gathered from those buffers by index.
 """
 
 from __future__ import annotations
