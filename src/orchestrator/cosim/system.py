@@ -9,7 +9,8 @@ prints the order and those delayed connections.
 
 All numeric outputs of all units live in two flat buffers, one float64 (Real) and one int32
 (Integer and Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are
-a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are gathered from those buffers by index.
+a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are
+gathered from those buffers by index.
 """
 
 from __future__ import annotations
