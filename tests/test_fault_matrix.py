@@ -88,3 +88,32 @@ def test_every_end_is_the_same_in_every_kind_of_run(
     if status == "interrupted":
         assert s["interrupted_by"] == mode.upper()
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_a_nan_wins_over_the_failure_it_causes_in_the_same_step(
+    fixture_fmus: dict[str, Path], tmp_path: Path, capsys: Any, kind: str
+) -> None:
+    """``faulty`` turns NaN at the end of step 499 (t = 0.5 s); ``strict``, stepped after it in
+    the same step, raises on that NaN input. The NaN is the cause and is reported: the failed
+    step's partial outputs are checked, in every kind of run."""
+    path = scenario(tmp_path, fixture_fmus["FaultFixture"], "nan", kind)
+    data = yaml.safe_load(path.read_text())
+    data["fmus"]["strict"] = {
+        "fmu": str(fixture_fmus["FaultFixture"]),
+        "parameters": {"mode": "strict", "fault_time": 0.0},
+    }
+    data["connections"] = ["faulty.echo -> strict.u"]
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "out"
+    assert main([str(path), "--out", str(out), "--quiet", "--no-plots"]) == 1
+    s = json.loads((out / "summary.json").read_text())
+    f = s["fault"]
+    assert (s["status"], s["steps"]) == ("fault", 499)
+    assert (f["unit"], f["call"], f["time_s"], f["reason"]) == (
+        "faulty",
+        "fmi2GetReal",
+        0.5,
+        "faulty.y is nan",
+    )
+    capsys.readouterr()

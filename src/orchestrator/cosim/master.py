@@ -198,7 +198,7 @@ class Master:
                     return r, False, _End(fault)
             errors = self.log.error_count
             res = stepper.run(k, min(stride, count - r), r, clamp)
-            done, fault, ended_by = self._classify(res, k, errors)
+            done, fault, ended_by = self._classify(res, k, r, errors)
             if fault is not None:
                 return r + done, True, _End(fault)
             r += done
@@ -212,9 +212,10 @@ class Master:
         return r, False, _End()
 
     def _classify(
-        self, res: BlockResult, k: int, errors_before: int
+        self, res: BlockResult, k: int, row0: int, errors_before: int
     ) -> tuple[int, RunFault | None, str | None]:
-        """The stepper's result of steps from ``k`` on: (good steps, fault, unit that ended)."""
+        """The stepper's result of steps from ``k`` on, into block rows from ``row0``: (good
+        steps, fault, unit that ended)."""
         done, failure = res.done, res.failure
         if res.ended_by is not None and self.log.logged_error_since(res.ended_by, errors_before):
             # Discard with fmi2Terminated, but the unit logged an error on the way: that is a
@@ -223,7 +224,7 @@ class Master:
             done -= 1  # the step it failed in is not a good one
         if failure is None:
             return done, None, res.ended_by
-        self.block[done, : self.n_real] = self.real  # what the units before it computed
+        self.block[row0 + done, : self.n_real] = self.real  # what the units before it computed
         return done, self.call_fault(failure, k + done), None
 
     def finish_block(
