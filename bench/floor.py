@@ -1,9 +1,9 @@
 """The raw-FMI floor and the naive fmpy loop: the two ends a master is measured between.
 
 Floor: per step and FMU exactly one ``fmi2SetReal`` of its inputs, one ``fmi2DoStep`` and one
-``fmi2GetReal`` of its Real outputs, through fmpy's own function pointers
-(``fmu._functions["fmi2SetReal"]``) into preallocated ctypes arrays. Moving the connected values
-is one element copy per connection; no status checks (the trajectory comparison catches a
+``fmi2GetReal`` of its Real outputs, through the FMU's own C functions (``fmu.dll.fmi2SetReal``,
+the library fmpy loaded) into preallocated ctypes arrays. Moving the connected values is one
+element copy per connection; no status checks (the trajectory comparison catches a
 failing FMU), no recording, no observers. Nothing a master does can be cheaper, so its time is
 what the FMUs cost plus the least Python can add.
 
@@ -54,7 +54,7 @@ class UnitArrays:
     copies: tuple[tuple[Any, int], ...]
 
     def address(self, function: str) -> int:
-        return ctypes.cast(self.fmu._functions[function], c_void_p).value or 0
+        return ctypes.cast(getattr(self.fmu.dll, function), c_void_p).value or 0
 
 
 def unit_arrays(system: System, fmus: dict[str, Any]) -> list[UnitArrays]:
@@ -96,8 +96,8 @@ def _call_plan(units: list[UnitArrays], calls: str) -> list[tuple[Any, ...]]:
             c, ivr, ib = u.component, _addr(u.in_vr), _addr(u.inp)
             ovr, ob = _addr(u.out_vr), _addr(u.out)
         elif calls == "fmpy":
-            f = u.fmu._functions
-            set_fn, step_fn, get_fn = f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"]
+            lib = u.fmu.dll  # ctypes keeps one function object per name: fmpy's, its argtypes set
+            set_fn, step_fn, get_fn = lib.fmi2SetReal, lib.fmi2DoStep, lib.fmi2GetReal
             c, ivr, ib, ovr, ob = u.fmu.component, u.in_vr, u.inp, u.out_vr, u.out
         else:
             raise ValueError(f"calls must be 'pyfunction' or 'fmpy', got {calls!r}")
