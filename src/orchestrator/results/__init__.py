@@ -1,0 +1,1 @@
+"""Results on disk: the recorders (MF4, CSV) and reading results.mf4 back."""
