@@ -92,10 +92,6 @@ class BenchSlave(Fmi2Slave):
             if name in cls.__dict__:
                 setattr(cls, name, _reports_traceback(cls.__dict__[name]))
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._dt: float | None = None
-
     # -- declaring variables -------------------------------------------------------------
     def parameters_from(self, cls: type, prefix: str = "") -> None:
         """One FMI parameter per field of the physics dataclass ``cls``, at its default.
@@ -223,7 +219,6 @@ class BenchSlave(Fmi2Slave):
         """
         if not (step_size > 0.0 and math.isfinite(step_size)):
             raise ValueError(f"{self.instance_name}: step size must be > 0, got {step_size}")
-        self._dt = step_size
         self.setup(step_size)
         self.do_step = self.step  # type: ignore[method-assign]
         return self.step(current_time, step_size)

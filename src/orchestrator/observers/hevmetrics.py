@@ -129,7 +129,6 @@ class FullLoad(MetricPart):
         self.full_steps = 0
         self.intervals: list[list[float]] = []
         self._open: float | None = None
-        self._dt = 0.0
         self.err_max = 0.0
         self.err_at = 0.0
 
@@ -139,8 +138,6 @@ class FullLoad(MetricPart):
         full = block[:, self.flag_col] > 0.5
         self.steps += len(times)
         self.full_steps += int(np.count_nonzero(full))
-        if len(times) > 1:
-            self._dt = float(times[1] - times[0])
         prev = np.concatenate([[self._open is not None], full[:-1]])
         for i in np.flatnonzero(full != prev):  # in time order: opens and closes alternate
             if full[i]:

@@ -115,9 +115,8 @@ def _line(ax: Axes, t: np.ndarray, y: np.ndarray, **style: Any) -> Any:
     return ax.plot(*_envelope(t, y), **style)[0]
 
 
-def _new(rows: int, cols: int = 1, height: float = 3.0, width: float = 10.0) -> Figure:
-    fig = Figure(figsize=(width, height * rows), dpi=_DPI, layout="constrained")
-    return fig
+def _new(rows: int, height: float = 3.0, width: float = 10.0) -> Figure:
+    return Figure(figsize=(width, height * rows), dpi=_DPI, layout="constrained")
 
 
 def _pair(ax: Axes, run: RunData, role: str, labels: tuple[str, str], err_axis: bool) -> None:
