@@ -54,6 +54,7 @@ class EngineEmulator(BenchSlave):
         self.idle_torque = emu.idle_torque
         self.friction_torque = emu.friction_torque
         self.torque_limit = emu.torque_limit(w)
+        # Not w * RPM_PER_RAD_S (benchphysics.units): that rounds differently in the last bit.
         self.engine_speed_rpm = w * 30.0 / 3.141592653589793
         self.engine_state = emu.state
         return True

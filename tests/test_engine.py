@@ -7,8 +7,9 @@ import math
 import pytest
 from scipy.integrate import quad
 
-from benchphysics.engine import CRANKING, OFF, RPM, RUNNING, EngineEmulator, EngineParams
+from benchphysics.engine import CRANKING, OFF, RUNNING, EngineEmulator, EngineParams
 from benchphysics.tables import Table1D, TableError
+from benchphysics.units import RAD_S_PER_RPM as RPM
 
 DT = 1e-3
 IDLE = 645.0 * RPM

@@ -6,9 +6,9 @@ import pytest
 
 from benchphysics.hcu import BRAKING, ELECTRIC, HYBRID, SPEED_MODE, HcuRules, HybridControlUnit
 from benchphysics.hev import LOCKED, OPEN, SLIPPING, HevParams, HevPowertrainModel, bus_motor
+from benchphysics.units import RAD_S_PER_RPM as RPM
 
 DT = 1e-3
-RPM = 3.141592653589793 / 30.0
 
 
 def plant(**kw) -> HevPowertrainModel:

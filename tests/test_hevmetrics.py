@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
+from benchphysics.units import RAD_S_PER_RPM as RPM
 from orchestrator.observers.hevmetrics import EngineStartStop, EventLog, FinalValue, FullLoad
 
-RPM = math.pi / 30.0
 DT = 1e-3
 
 

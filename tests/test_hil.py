@@ -35,6 +35,7 @@ import numpy as np
 import pytest
 import yaml
 
+from benchphysics.units import RPM_PER_RAD_S
 from canbridge import load_network
 
 from .hil import (
@@ -55,7 +56,6 @@ CMD = NET.messages["TBC_DynoCommand"]
 PEDALS = NET.messages["TBC_Pedals"]
 FEEDBACK = NET.messages["DYNO_Feedback"]
 RX_TIMEOUT = FEEDBACK.timeout_s  # 50 ms
-RPM = 60.0 / (2.0 * np.pi)
 
 
 def cpu_steal() -> tuple[int, int]:
@@ -146,7 +146,7 @@ def dyno_tolerance_rpm(rt: dict) -> float:
     late = rt["jitter_max_us"] * 1e-6 if rt["overruns"] else 0.0
     d = 0.003 + late
     bound = 0.31 + (11.2 + 450.0 / 40.0) * d  # rad/s
-    return max(4.0, bound * RPM)
+    return max(4.0, bound * RPM_PER_RAD_S)
 
 
 # -- acceptance: 60 s of NEDC against the offline run ------------------------------------------
@@ -202,7 +202,7 @@ def test_first_60_s_of_nedc_in_real_time_agree_with_the_offline_run(
     b = read_csv(tmp_path / "hil" / "results.csv")
     assert len(a["time"]) == len(b["time"]) == 6001
     dv = np.abs(a["roadload.v_vehicle"] - b["roadload.v_vehicle"]).max() * 3.6
-    dw = np.abs(a["testbed.dyno_speed"] - b["bridge.shaft_speed"]).max() * RPM
+    dw = np.abs(a["testbed.dyno_speed"] - b["bridge.shaft_speed"]).max() * RPM_PER_RAD_S
     emu = json.loads((tmp_path / "emulator.json").read_text())
     report = {
         "velocity_diff_max_kmh": round(dv, 4),

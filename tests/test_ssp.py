@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import math
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from benchphysics.units import RPM_PER_RAD_S
 from orchestrator.cli import main
 from orchestrator.results.mdf import read_group
 
@@ -93,7 +93,7 @@ def test_fmpy_ssp_runs_it_and_agrees_within_jacobi_delays(
     # speeds differ by at most 2 ms of the largest acceleration, 3225 N / 1745 kg = 1.85 m/s2,
     # i.e. 0.013 km/h at the wheel and 1.85 * 4.35 / 0.4046 * 0.002 rad/s = 0.38 r/min at the dyno.
     dv = np.abs(theirs["roadload.v_vehicle"] - ours["roadload.v_vehicle"]).max() * 3.6
-    dw = np.abs(theirs["testbed.dyno_speed"] - ours["testbed.dyno_speed"]).max() * 30 / math.pi
+    dw = np.abs(theirs["testbed.dyno_speed"] - ours["testbed.dyno_speed"]).max() * RPM_PER_RAD_S
     dt = np.abs(theirs["powertrain.shaft_torque"] - ours["powertrain.shaft_torque"]).max()
     assert dt <= 1.5 * 300.0 * 0.001 + 1e-9
     assert dv <= 0.013

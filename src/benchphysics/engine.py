@@ -16,12 +16,12 @@ A PMSM on the engine's flange stands in for the engine. Its torque command is
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .control import PIController
 from .params import check_ranges, param
 from .tables import Table1D
+from .units import RAD_S_PER_RPM
 
 __all__ = [
     "EngineParams",
@@ -33,7 +33,6 @@ __all__ = [
     "SPEED_MODE",
 ]
 
-RPM = 2.0 * math.pi / 60.0  # rad/s per r/min
 OFF, CRANKING, RUNNING = 0, 1, 2
 TORQUE_MODE, SPEED_MODE = 0, 1
 
@@ -120,7 +119,7 @@ class EngineEmulator:
     def friction(self, omega: float) -> float:
         """Friction torque on the flange at ``omega`` (opposes the motion; fades at standstill)."""
         w = abs(omega)
-        f = self._friction(w / RPM)
+        f = self._friction(w / RAD_S_PER_RPM)
         fade = self.p.friction_fade_speed
         if w < fade:
             f *= w / fade
@@ -130,7 +129,7 @@ class EngineEmulator:
         """What the running engine can put on the flange at ``omega``: full load less friction."""
         if self.state != RUNNING:
             return 0.0
-        return max(0.0, self._full_load(abs(omega) / RPM) + self.friction(omega))
+        return max(0.0, self._full_load(abs(omega) / RAD_S_PER_RPM) + self.friction(omega))
 
     def step(
         self,
@@ -191,7 +190,7 @@ class EngineEmulator:
             self.idle_torque = self._idle_pi.update(idle_speed - omega)
         # The HCU asks for net flange torque, as of an engine ECU: the combustion torque adds
         # the friction to it (up to full load). No request is fuel cut: friction alone remains.
-        full = self._full_load(abs(omega) / RPM)
+        full = self._full_load(abs(omega) / RAD_S_PER_RPM)
         t_comb = 0.0 if request <= 0.0 else request - t_fric
         t_comb = full if t_comb > full else t_comb
         t_eng = self.idle_torque + t_fric + t_comb

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from .control import RateLimiter
 from .params import check_ranges, param
 from .tables import Table1D
+from .units import RAD_S_PER_RPM
 
 __all__ = [
     "HcuRules",
@@ -40,7 +41,6 @@ __all__ = [
     "SPEED_MODE",
 ]
 
-RPM = 2.0 * math.pi / 60.0
 KMH = 1.0 / 3.6
 STANDSTILL, ELECTRIC, HYBRID, BRAKING = 0, 1, 2, 3
 TORQUE_MODE, SPEED_MODE = 0, 1
@@ -153,7 +153,7 @@ class HybridControlUnit:
 
     @property
     def idle_omega(self) -> float:
-        return self.p.idle_speed * RPM
+        return self.p.idle_speed * RAD_S_PER_RPM
 
     def step(
         self,
@@ -216,10 +216,10 @@ class HybridControlUnit:
                 self.clutch_closed = False
             return
         self._below_idle = 0.0
-        if self.clutch_closed or input_speed <= idle + p.clutch_close_margin * RPM:
+        if self.clutch_closed or input_speed <= idle + p.clutch_close_margin * RAD_S_PER_RPM:
             return
         # Engage: first bring the engine to the input shaft's speed (speed mode), then close.
-        if abs(engine_speed - input_speed) <= p.sync_tolerance * RPM:
+        if abs(engine_speed - input_speed) <= p.sync_tolerance * RAD_S_PER_RPM:
             self.clutch_closed = True
         else:
             self.engine_mode = SPEED_MODE

@@ -25,9 +25,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["MetricPart", "EngineStartStop", "FullLoad", "FinalValue", "EventLog"]
+from benchphysics.units import RPM_PER_RAD_S
 
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+__all__ = ["MetricPart", "EngineStartStop", "FullLoad", "FinalValue", "EventLog"]
 
 
 class MetricPart(Protocol):

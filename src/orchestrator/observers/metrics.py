@@ -19,12 +19,12 @@ Each maximum also reports when it happened (``metric_times_s``). The hybrid benc
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from benchphysics.units import RPM_PER_RAD_S
 from orchestrator.cosim.system import Plan
 from orchestrator.observers.hevmetrics import (
     EngineStartStop,
@@ -36,8 +36,6 @@ from orchestrator.observers.hevmetrics import (
 from orchestrator.scenario.model import MetricsSpec
 
 __all__ = ["MetricDef", "DEFINITIONS", "MetricPart", "MetricsObserver", "compute_metrics"]
-
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
 @dataclass(frozen=True)

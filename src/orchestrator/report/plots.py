@@ -10,7 +10,6 @@ in N*m.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,11 +19,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from benchphysics.units import RPM_PER_RAD_S
 from orchestrator.errors import InputError
 
 __all__ = ["plot_run", "plot_sweep", "plot_results", "RunData", "load_run"]
 
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 _SCALE = {"m/s": (3.6, "km/h"), "rad/s": (RPM_PER_RAD_S, "r/min")}
 _DPI = 120
 _REF_STYLE: dict[str, Any] = {"color": "tab:blue", "lw": 1.2}
