@@ -27,6 +27,7 @@ __all__ = [
     "shipped",
     "load",
     "load_csv",
+    "is_cycle_file",
     "builtin",
     "BUILTIN",
     "CATALOGUE",
@@ -285,12 +286,16 @@ def builtin(name: str) -> DriveCycle:
         ) from None
 
 
+def is_cycle_file(spec: str | Path) -> bool:
+    """Whether a cycle ``spec`` names a CSV file (it ends in .csv or names a folder), not a
+    built-in cycle. The one rule for the driver FMU and the orchestrator alike."""
+    text = str(spec)
+    return text.lower().endswith(".csv") or "/" in text or "\\" in text
+
+
 def load(spec: str | Path) -> DriveCycle:
     """A built-in cycle by name, or a CSV file when ``spec`` ends in .csv or names a folder."""
-    text = str(spec)
-    if text.lower().endswith(".csv") or "/" in text or "\\" in text:
-        return load_csv(text)
-    return builtin(text)
+    return load_csv(spec) if is_cycle_file(spec) else builtin(str(spec))
 
 
 def load_csv(path: str | Path) -> DriveCycle:

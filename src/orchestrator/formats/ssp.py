@@ -24,6 +24,7 @@ from typing import Any
 
 from fmpy.model_description import ModelDescription
 
+from benchphysics.cycles import is_cycle_file
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.model import Scenario
 from orchestrator.scenario.ssp import DYNOBED, EXTRAS, SSC, SSD, SSV, qname
@@ -136,7 +137,7 @@ def export_ssp(scenario: Scenario, out: Path) -> Path:
     cycle_value: str | None = None
     cycle_csv: tuple[str, str] | None = None
     if scenario.cycle is not None:
-        if scenario.cycle.lower().endswith(".csv") or "/" in scenario.cycle:
+        if is_cycle_file(scenario.cycle):
             name = f"resources/{Path(scenario.cycle).name}"
             cycle_csv = (name, scenario.resolve(scenario.cycle).read_text())
             cycle_value = name

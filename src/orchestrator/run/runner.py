@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from benchphysics.cycles import CycleError, DriveCycle, builtin, load_csv
+from benchphysics.cycles import CycleError, DriveCycle, builtin, is_cycle_file, load_csv
 from orchestrator.cosim.hooks import StepHook, StopFlag
 from orchestrator.cosim.limits import LimitGuard
 from orchestrator.cosim.master import Master, Observer, StepOutcome
@@ -49,7 +49,7 @@ def resolve_cycle(scenario: Scenario) -> DriveCycle | None:
         return None
     name = scenario.cycle
     try:
-        if name.lower().endswith(".csv") or "/" in name:
+        if is_cycle_file(name):
             return load_csv(scenario.resolve(name))
         return builtin(name)
     except CycleError as e:

@@ -25,6 +25,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from benchphysics.cycles import is_cycle_file
 from orchestrator.errors import InputError
 from orchestrator.scenario.model import Scenario
 from orchestrator.sweep.variants import SweepProgress, VariantTask, collect, run_variant
@@ -41,7 +42,7 @@ def _digest(data: bytes) -> str:
 def ship_files(scenario: Scenario) -> tuple[dict[str, str], dict[str, bytes]]:
     """The files a scenario needs: ``{key: digest}`` (key: unit name or ``cycle``) and contents."""
     needed = {unit: scenario.fmu_path(unit) for unit in scenario.fmus}
-    if scenario.cycle and (scenario.cycle.lower().endswith(".csv") or "/" in scenario.cycle):
+    if scenario.cycle and is_cycle_file(scenario.cycle):
         needed["cycle"] = scenario.resolve(scenario.cycle)
     refs, blobs = {}, {}
     for key, path in needed.items():
