@@ -3,7 +3,7 @@
 Every runner takes its system from the same scenario YAML the orchestrator runs, so all of them
 step the same FMUs with the same parameters, connections, step and stop time. The scenario is
 loaded and checked by the orchestrator's own loader (that is setup, not the loop being
-measured); the stepping order is the orchestrator's Gauss-Seidel order (``step_order``).
+measured); the stepping order is the orchestrator's Gauss-Seidel order (``stepping``).
 
 Runners report ``Samples``: all Real outputs of all units every ``every`` steps (not at t0). The
 harness compares them between runners: a runner that computes something else is not measured.
@@ -21,7 +21,7 @@ from typing import Any
 from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from orchestrator.cosim.system import step_order
+from orchestrator.cosim.system import stepping
 from orchestrator.fmi.unit import FmuLog, Unit
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.model import Connection, Scenario, load_scenario
@@ -131,10 +131,9 @@ def load_system(path: Path, work: Path, overrides: list[str] | None = None) -> S
         cycle = work / "cycle.csv"
         prep.cycle.to_csv(cycle)
         values[scenario.cycle_parameter.unit][scenario.cycle_parameter.var] = str(cycle.resolve())
-    edges = [(c.src.unit, c.dst.unit) for c in scenario.connections]
     return System(
         scenario=scenario,
-        order=step_order(list(scenario.fmus), edges),
+        order=stepping(scenario)[0],
         links=list(scenario.connections),
         descriptions=prep.descriptions,
         values=values,

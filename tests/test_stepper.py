@@ -14,7 +14,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.cli import main
 from orchestrator.cosim.stepper import kernel_available
-from orchestrator.cosim.system import step_order
+from orchestrator.cosim.system import stepping
 from orchestrator.scenario.model import load_scenario
 
 STOP = 2.0  # s: the launch of the NEDC's first ECE-15 is inside the first 12 s; start at 10 s
@@ -32,7 +32,7 @@ def results(out: Path) -> dict[str, np.ndarray]:
 def naive_run(scenario_path: Path, cycle_csv: Path, stop: float, multiples: dict[str, int]):
     """Gauss-Seidel in the orchestrator's order with fmpy's getReal/setReal, step by step."""
     sc = load_scenario(scenario_path)
-    order = step_order(list(sc.fmus), [(c.src.unit, c.dst.unit) for c in sc.connections])
+    order, _ = stepping(sc)
     fmus, mds, dirs = {}, {}, []
     for name in order:
         path = sc.fmu_path(name)

@@ -87,15 +87,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.system import step_order
+    from orchestrator.cosim.system import stepping
     from orchestrator.run.runner import prepare
 
     prep = prepare(args.scenario, args.overrides)
     scenario = prep.scenario
-    edges = [(c.src.unit, c.dst.unit) for c in scenario.connections]
-    order = step_order(list(scenario.fmus), edges)
-    pos = {n: i for i, n in enumerate(order)}
-    delayed = [c for c in scenario.connections if pos[c.src.unit] >= pos[c.dst.unit]]
+    order, delayed = stepping(scenario)
     print(
         f"{args.scenario}: ok, {len(scenario.fmus)} FMUs, {len(scenario.connections)} connections"
     )

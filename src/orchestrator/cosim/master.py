@@ -35,16 +35,30 @@ import numpy as np
 from fmpy.fmi2 import fmi2Discard, fmi2Warning
 
 from orchestrator.cosim.hooks import StepHook, StopFlag
-from orchestrator.cosim.stepper import BlockResult, Failure, PythonStepper, Stepper, make_stepper
+from orchestrator.cosim.stepper import (
+    BlockResult,
+    Failure,
+    PythonStepper,
+    Stepper,
+    address,
+    make_stepper,
+)
 from orchestrator.cosim.system import Plan
 from orchestrator.errors import RunFault, RunStatus
 from orchestrator.fmi.unit import FmuLog, status_name
 
-__all__ = ["Master", "Observer", "StepOutcome", "end_status"]
+__all__ = ["Master", "Observer", "StepOutcome", "end_status", "every_kth_row"]
 
 
 class Observer(Protocol):
-    def on_block(self, first_step: int, times: np.ndarray, block: np.ndarray) -> None: ...
+    def on_block(self, first_step: int, times: np.ndarray, block: np.ndarray) -> None:
+        """``block[r]`` holds the values at the end of step ``first_step + r``, at ``times[r]``."""
+
+
+def every_kth_row(first_step: int, k: int) -> slice:
+    """The rows of a block from ``first_step`` on whose step ends on every ``k``-th step
+    (``t0 + m k h``): a recording decimated to every k-th step, continued across blocks."""
+    return slice((k - (first_step + 1) % k) % k, None, k)
 
 
 @dataclass
@@ -73,10 +87,6 @@ def end_status(fault: RunFault | None, ended_by: str | None, stopped: bool) -> R
     if ended_by is not None:
         return RunStatus.TERMINATED
     return RunStatus.INTERRUPTED if stopped else RunStatus.OK
-
-
-def _addr(a: np.ndarray, start: int = 0) -> int:
-    return int(a.ctypes.data) + start * a.itemsize
 
 
 class Master:
@@ -130,7 +140,7 @@ class Master:
                 (lay.bool_out_vr, lay.bool_out, self.ints, u.get_bool_fn, "fmi2GetBoolean"),
             ):
                 if len(vr):
-                    status = fn(u.component, _addr(vr), len(vr), _addr(values, sl.start))
+                    status = fn(u.component, address(vr), len(vr), address(values, sl.start))
                     if status > fmi2Warning:
                         raise RunFault(
                             u.name, call, self.t0, status_name(status), self.log.of(u.name)

@@ -38,6 +38,7 @@ __all__ = [
     "BlockResult",
     "CALLS",
     "make_stepper",
+    "address",
 ]
 
 N_KINDS = 3
@@ -120,7 +121,8 @@ def _view(a: np.ndarray) -> memoryview:
     return memoryview(a)  # type: ignore[arg-type]  # numpy arrays are buffers
 
 
-def _addr(a: np.ndarray, start: int = 0) -> int:
+def address(a: np.ndarray, start: int = 0) -> int:
+    """The address of ``a[start]``, for a C call that reads or writes the array in place."""
     return int(a.ctypes.data) + start * a.itemsize
 
 
@@ -214,28 +216,28 @@ class CStepper(Stepper):
             getters = [u.get_real_fn, u.get_int_fn, u.get_bool_fn]
             for k in range(N_KINDS):
                 cu.set_fn[k] = _fn_addr(setters[k])
-                cu.set_vr[k] = _addr(io.in_vr[k]) if len(io.in_vr[k]) else None
+                cu.set_vr[k] = address(io.in_vr[k]) if len(io.in_vr[k]) else None
                 cu.set_n[k] = len(io.in_vr[k])
-                cu.set_buf[k] = _addr(io.in_bufs[k]) if len(io.in_bufs[k]) else None
-                cu.set_last[k] = _addr(io.in_last[k]) if len(io.in_last[k]) else None
+                cu.set_buf[k] = address(io.in_bufs[k]) if len(io.in_bufs[k]) else None
+                cu.set_last[k] = address(io.in_last[k]) if len(io.in_last[k]) else None
                 cu.set_primed[k] = 0
-                cu.set_src[k] = _addr(io.in_src[k]) if len(io.in_src[k]) else None
+                cu.set_src[k] = address(io.in_src[k]) if len(io.in_src[k]) else None
                 cu.get_fn[k] = _fn_addr(getters[k])
-                cu.get_vr[k] = _addr(io.out_vr[k]) if len(io.out_vr[k]) else None
+                cu.get_vr[k] = address(io.out_vr[k]) if len(io.out_vr[k]) else None
                 cu.get_n[k] = len(io.out_vr[k])
                 cu.get_offset[k] = io.out_offset[k]
         self._units = units  # the C side holds only pointers: keep everything alive here
         s = _System()
         s.n_units = len(self.io)
         s.units = ctypes.cast(units, POINTER(_Unit))
-        s.real = _addr(self.real) if len(self.real) else None
-        s.ints = _addr(self.ints) if len(self.ints) else None
+        s.real = address(self.real) if len(self.real) else None
+        s.ints = address(self.ints) if len(self.ints) else None
         s.n_real, s.n_int = len(self.real), len(self.ints)
-        s.block = _addr(self.block)
+        s.block = address(self.block)
         s.block_rows = self.block.shape[0]
         s.t0, s.h = self.t0, self.h
         s.profile = 1 if self.profile else 0
-        s.stop = _addr(self.stop)
+        s.stop = address(self.stop)
         self._system = s
         self._address = ctypes.addressof(s)
 
@@ -282,9 +284,9 @@ class PythonStepper(Stepper):
                     pre.append(
                         [
                             setters[k],
-                            _addr(io.in_vr[k]),
+                            address(io.in_vr[k]),
                             len(io.in_vr[k]),
-                            _addr(io.in_bufs[k]),
+                            address(io.in_bufs[k]),
                             CALLS[k],
                             _view(io.in_bufs[k]).cast("B"),
                             _view(io.in_last[k]).cast("B"),
@@ -301,9 +303,9 @@ class PythonStepper(Stepper):
                     post.append(
                         (
                             getters[k],
-                            _addr(io.out_vr[k]),
+                            address(io.out_vr[k]),
                             len(io.out_vr[k]),
-                            _addr(base, io.out_offset[k]),
+                            address(base, io.out_offset[k]),
                             CALLS[4 + k],
                         )
                     )

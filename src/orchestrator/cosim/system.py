@@ -21,7 +21,7 @@ import numpy as np
 from orchestrator.fmi.unit import Unit
 from orchestrator.scenario.model import Connection, Scenario
 
-__all__ = ["Plan", "UnitLayout", "plan_system", "step_order"]
+__all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
 
 
 def step_order(names: list[str], edges: list[tuple[str, str]]) -> list[str]:
@@ -99,6 +99,16 @@ class UnitLayout:
     bool_in_src: np.ndarray
 
 
+def stepping(scenario: Scenario) -> tuple[list[str], list[Connection]]:
+    """The scenario's stepping order and its delayed connections: those whose source is stepped
+    after (or is) their destination, which read the value of the previous step."""
+    edges = [(c.src.unit, c.dst.unit) for c in scenario.connections]
+    order = step_order(list(scenario.fmus), edges)
+    position = {n: i for i, n in enumerate(order)}
+    delayed = [c for c in scenario.connections if position[c.src.unit] >= position[c.dst.unit]]
+    return order, delayed
+
+
 @dataclass
 class Plan:
     order: list[str]
@@ -129,11 +139,7 @@ def _i64(values: list[int]) -> np.ndarray:
 
 def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     """Lay out buffers for checked scenario and units (check.py guarantees names are valid)."""
-    names = list(scenario.fmus)
-    edges = [(c.src.unit, c.dst.unit) for c in scenario.connections]
-    order = step_order(names, edges)
-    position = {n: i for i, n in enumerate(order)}
-    delayed = [c for c in scenario.connections if position[c.src.unit] >= position[c.dst.unit]]
+    order, delayed = stepping(scenario)
 
     real_names: list[str] = []
     int_names: list[str] = []

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.cosim.master import every_kth_row
+
 __all__ = ["CsvRecorder"]
 
 
@@ -41,11 +43,10 @@ class CsvRecorder:
 
     def on_block(self, first_step: int, times: np.ndarray, block: np.ndarray) -> None:
         """``block[r]`` holds the values at the end of step ``first_step + r``."""
-        k = self._k
-        offset = (k - (first_step + 1) % k) % k  # first row whose step end is on the interval
-        if offset >= len(times):
+        rows = every_kth_row(first_step, self._k)
+        if rows.start >= len(times):
             return
-        self._write(times[offset::k], block[offset::k][:, self._cols])
+        self._write(times[rows], block[rows][:, self._cols])
 
     def _write(self, times: np.ndarray, rows: np.ndarray) -> None:
         # np.savetxt's format, one ``%`` per row: savetxt's own set-up per call costs 0.15 ms,

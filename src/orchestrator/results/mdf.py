@@ -37,6 +37,8 @@ from typing import Any, Literal
 import numpy as np
 from asammdf import MDF, Signal
 
+from orchestrator.cosim.master import every_kth_row
+
 __all__ = ["MdfChannel", "MdfGroup", "MdfRecorder", "header_comment", "read_group", "read_header"]
 
 # The final file uses MDF 4.1's transposed, deflated data blocks (asammdf's compression=2): for
@@ -110,8 +112,8 @@ class _Group:
         ]
 
     def take(self, first_step: int, times: np.ndarray, block: np.ndarray) -> tuple[Any, Any]:
-        offset = (self.k - (first_step + 1) % self.k) % self.k
-        return times[offset :: self.k], block[offset :: self.k][:, self.cols]
+        rows = every_kth_row(first_step, self.k)
+        return times[rows], block[rows][:, self.cols]
 
     def columns(self, rows: np.ndarray) -> list[tuple[np.ndarray, None]]:
         return [(rows[:, i].astype(dt), None) for i, dt in enumerate(self.dtypes)]
