@@ -13,7 +13,9 @@ ended is a :class:`RunStatus`.
 
 from __future__ import annotations
 
+import difflib
 import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 __all__ = [
@@ -23,6 +25,8 @@ __all__ = [
     "Problem",
     "RunFault",
     "RunStatus",
+    "closest",
+    "did_you_mean",
 ]
 
 
@@ -57,6 +61,18 @@ class Problem:
     def __str__(self) -> str:
         where = f"{self.file}:{self.line}" if self.line else self.file
         return f"{where}: {self.key}: {self.message}" if self.key else f"{where}: {self.message}"
+
+
+def closest(name: str, names: Iterable[str]) -> str | None:
+    """The one of ``names`` that ``name`` is most likely a misspelling of, if any is close."""
+    near = difflib.get_close_matches(str(name), list(names), n=1, cutoff=0.6)
+    return near[0] if near else None
+
+
+def did_you_mean(name: str, names: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``names``, or nothing: the end of a message."""
+    near = closest(name, names)
+    return f" (did you mean {near!r}?)" if near is not None else ""
 
 
 class ScenarioError(InputError):

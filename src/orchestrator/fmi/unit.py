@@ -35,6 +35,7 @@ __all__ = [
     "FmuLog",
     "load_description",
     "unit_of",
+    "variables_of",
     "missing_binary",
     "bundled_modules",
     "host_module",
@@ -140,6 +141,11 @@ def _note_imported(path: Path, unzipped: str) -> None:
             _FROM_FMUS[name] = (path, files)
 
 
+def variables_of(md: ModelDescription) -> dict[str, ModelVariable]:
+    """An FMU's variables by name."""
+    return {v.name: v for v in md.modelVariables}
+
+
 def unit_of(var: ModelVariable) -> str | None:
     if var.unit:
         return var.unit
@@ -211,7 +217,7 @@ class Unit:
         self.name = name
         self.path = path
         self.md = description
-        self.variables = {v.name: v for v in description.modelVariables}
+        self.variables = variables_of(description)
         self._unzip: str | None = None
         self.fmu: FMU2Slave | None = None
         self.component = 0

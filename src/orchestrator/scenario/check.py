@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import difflib
+import functools
 import math
 import zipfile
 from pathlib import Path
@@ -11,7 +11,7 @@ from xml.etree import ElementTree
 
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from orchestrator.errors import InputError, Problem
+from orchestrator.errors import InputError, Problem, did_you_mean
 from orchestrator.fmi.unit import (
     ModuleFiles,
     bundled_modules,
@@ -19,6 +19,7 @@ from orchestrator.fmi.unit import (
     load_description,
     missing_binary,
     unit_of,
+    variables_of,
 )
 from orchestrator.scenario.contract import check_contract, load_contract
 from orchestrator.scenario.limits import check_limits
@@ -119,10 +120,6 @@ def _module_clash(path: Path, seen: dict[str, tuple[str, ModuleFiles]]) -> str |
     return "; ".join(clashes) or None
 
 
-def _variables(md: ModelDescription) -> dict[str, ModelVariable]:
-    return {v.name: v for v in md.modelVariables}
-
-
 def _type_ok(var: ModelVariable, value: Any) -> str | None:
     t = var.type
     if t == "Real":
@@ -184,7 +181,7 @@ def check_scenario(
     c.signals()
     c.timing(cycle_duration)
     if not c.pruned(("limits",)):
-        c.problems += check_limits(scenario, c.vars)
+        c.problems += check_limits(scenario, functools.partial(c.lookup, brief=True))
     return c.problems
 
 
@@ -193,7 +190,7 @@ class _Checker:
         self.s = scenario
         self.src = scenario.source
         self.md = descriptions
-        self.vars = {name: _variables(md) for name, md in descriptions.items()}
+        self.vars = {name: variables_of(md) for name, md in descriptions.items()}
         self.problems: list[Problem] = []
 
     def add(self, key: tuple[Any, ...], message: str) -> None:
@@ -203,21 +200,46 @@ class _Checker:
         return any(k in self.s.pruned for k in keys)
 
     def lookup(
-        self, sig: Signal, key: tuple[Any, ...], causality: str | None = None
+        self,
+        sig: Signal,
+        key: tuple[Any, ...],
+        causality: str | None = None,
+        brief: bool = False,
     ) -> ModelVariable | None:
+        """The variable ``sig`` names; None, with a problem at ``key``, if there is no such unit
+        or variable. ``brief``: the messages of the limits section (no unit list, no model name,
+        no suggestion)."""
         if sig.unit not in self.s.fmus:
             units = ", ".join(self.s.fmus)
-            self.add(key, f"no unit {sig.unit!r} (units: {units})" + _close(sig.unit, self.s.fmus))
+            more = "" if brief else f" (units: {units}){did_you_mean(sig.unit, self.s.fmus)}"
+            self.add(key, f"no unit {sig.unit!r}{more}")
             return None
-        if sig.unit not in self.vars:
-            return None  # its FMU already failed to load
-        variables = self.vars[sig.unit]
-        var = variables.get(sig.var)
+        md = self.md.get(sig.unit)
+        label = sig.unit if brief or md is None else f"{sig.unit} ({md.modelName})"
+        return self.variable(sig.unit, sig.var, key, causality, label, hint=not brief)
+
+    def variable(
+        self,
+        unit: str,
+        name: str,
+        key: tuple[Any, ...],
+        causality: str | None = None,
+        label: str | None = None,
+        hint: bool = True,
+    ) -> ModelVariable | None:
+        """Variable ``name`` of ``unit``; None, with the problem "LABEL has no variable NAME" at
+        ``key`` (and the closest name, of ``causality`` if one is close, as a hint), if it has
+        none. None and no problem when the unit's FMU did not load: that one is reported."""
+        variables = self.vars.get(unit)
+        if variables is None:
+            return None
+        var = variables.get(name)
         if var is None:
-            model = self.md[sig.unit].modelName
-            wanted = [n for n, v in variables.items() if causality in (None, v.causality)]
-            near = _close(sig.var, wanted) or _close(sig.var, variables)
-            self.add(key, f"{sig.unit} ({model}) has no variable {sig.var!r}{near}")
+            near = ""
+            if hint:
+                wanted = [n for n, v in variables.items() if causality in (None, v.causality)]
+                near = did_you_mean(name, wanted) or did_you_mean(name, variables)
+            self.add(key, f"{label or unit} has no variable {name!r}{near}")
         return var
 
     def contracts(self) -> None:
@@ -229,17 +251,15 @@ class _Checker:
     def values(self) -> None:
         """``parameters`` and ``start``: existing variables of the right kind, type and range."""
         for name, spec in self.s.fmus.items():
-            variables = self.vars.get(name)
-            if variables is None:
+            if name not in self.vars:
                 continue
             for section, causality in (("parameters", "parameter"), ("start", "input")):
                 for pname, value in getattr(spec, section).items():
                     key: tuple[Any, ...] = ("fmus", name, section, pname)
-                    var = variables.get(pname)
+                    var = self.variable(name, pname, key)
                     if var is None:
-                        near = _close(pname, variables)
-                        self.add(key, f"{name} has no variable {pname!r}{near}")
-                    elif var.causality != causality:
+                        continue
+                    if var.causality != causality:
                         self.add(key, f"{pname} is {_a(var.causality)}, not {_a(causality)}")
                     elif msg := _type_ok(var, value):
                         self.add(key, msg)
@@ -385,8 +405,3 @@ def _contract_problems(
         scenario.source.problem(key, f"{unit} ({md.modelName}) breaks the {name} contract: {msg}")
         for msg in check_contract(contract, md)
     ]
-
-
-def _close(name: str, names: Any) -> str:
-    near = difflib.get_close_matches(name, list(names), n=1, cutoff=0.6)
-    return f" (did you mean {near[0]!r}?)" if near else ""

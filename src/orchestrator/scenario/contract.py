@@ -15,7 +15,7 @@ import yaml
 from fmpy.model_description import ModelDescription
 
 from orchestrator.errors import InputError
-from orchestrator.fmi.unit import unit_of
+from orchestrator.fmi.unit import unit_of, variables_of
 
 __all__ = ["Contract", "ContractVariable", "load_contract", "contract_names", "check_contract"]
 
@@ -68,7 +68,7 @@ def check_contract(contract: Contract, md: ModelDescription) -> list[str]:
         ]
     if contract.interface == "CoSimulation" and md.coSimulation is None:
         return [f"{model} does not support co-simulation; the {contract.name} contract needs it"]
-    variables = {v.name: v for v in md.modelVariables}
+    variables = variables_of(md)
     out = []
     for cv in contract.variables:
         want = f"{cv.causality} {cv.type} [{cv.unit}]: {cv.meaning}"

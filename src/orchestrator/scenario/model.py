@@ -7,7 +7,6 @@ every problem of a file at once, each with its file, line and key path.
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import math
 import os
@@ -31,7 +30,7 @@ from pydantic import (
     model_validator,
 )
 
-from orchestrator.errors import Problem, ScenarioError
+from orchestrator.errors import Problem, ScenarioError, closest, did_you_mean
 from orchestrator.scenario.yamlsource import KeyPath, Source, load_yaml
 
 __all__ = [
@@ -443,11 +442,6 @@ class Scenario(_Strict):
         return self._pruned
 
 
-def _suggest(key: str, allowed: list[str]) -> str:
-    near = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
-    return f" (did you mean {near[0]!r}?)" if near else ""
-
-
 def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
     """Field names of the model at ``loc`` (for 'did you mean')."""
     current: Any = model
@@ -505,7 +499,7 @@ def _data_path(data: Any, loc: tuple[Any, ...]) -> KeyPath:
 def _message(e: Any, path: KeyPath) -> str:
     kind = e["type"]
     if kind == "extra_forbidden":
-        return "unknown key" + _suggest(str(path[-1]), _allowed_keys(Scenario, path))
+        return "unknown key" + did_you_mean(str(path[-1]), _allowed_keys(Scenario, path))
     if kind == "missing":
         return "required key is missing"
     if kind.startswith("value_error"):
@@ -520,11 +514,11 @@ def _problems(err: ValidationError, src: Source) -> tuple[list[Problem], list[tu
     located: list[tuple[str, KeyPath]] = []
     errors = err.errors()
     misspelt = {  # a missing key that an unknown key beside it is a misspelling of
-        path[:-1] + (near[0],)
+        path[:-1] + (near,)
         for e in errors
         if e["type"] == "extra_forbidden"
         and (path := _data_path(src.data, tuple(e["loc"])))
-        and (near := difflib.get_close_matches(str(path[-1]), _allowed_keys(Scenario, path), 1))
+        and (near := closest(str(path[-1]), _allowed_keys(Scenario, path))) is not None
     }
     for e in errors:
         path = _data_path(src.data, tuple(e["loc"]))
@@ -548,7 +542,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         value = yaml.safe_load(raw) if raw.strip() else ""
     except yaml.YAMLError:
         value = raw
-    parts = [p for p in key.strip().split(".") if p]
+    parts = key_parts(key.strip())
     if not parts:
         raise ScenarioError([Problem(f"--set {text}", None, "", "empty key")])
     return parts, value
@@ -562,23 +556,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[KeyPath,
     where: dict[KeyPath, str] = {}
     for text in overrides:
         parts, value = parse_override(text)
-        fmus = data.get("fmus")
-        units: dict[str, Any] = fmus if isinstance(fmus, dict) else {}
-        if len(parts) == 2 and parts[0] in units and isinstance(units[parts[0]], dict):
-            params = units[parts[0]].setdefault("parameters", {})
-            if not isinstance(params, dict):
-                params = units[parts[0]]["parameters"] = {}
-            params[parts[1]] = value
-            where[("fmus", parts[0], "parameters", parts[1])] = text
-            continue
-        node = data
-        for p in parts[:-1]:
-            nxt = node.get(p)
-            if not isinstance(nxt, dict):
-                nxt = node[p] = {}
-            node = nxt
-        node[parts[-1]] = value
-        where[tuple(parts)] = text
+        where[_set(data, parts, value)] = text
     return where
 
 
@@ -614,28 +592,37 @@ def _prune(data: dict[str, Any], located: list[tuple[str, KeyPath]]) -> set[KeyP
     return pruned
 
 
+def key_parts(key: str) -> list[str]:
+    """An override's key (``UNIT.PARAM`` or a scenario key path) split at the dots."""
+    return [p for p in key.split(".") if p]
+
+
 def override_path(data: dict[str, Any], parts: list[str]) -> tuple[str, ...]:
-    """The key path in the scenario that the override ``parts`` (split at the dots) sets."""
+    """The key path in the scenario that the override ``parts`` (split at the dots) sets:
+    ``UNIT.PARAM`` a parameter of a unit (one given as a mapping), anything else a scenario key.
+    """
     fmus = data.get("fmus")
-    if len(parts) == 2 and isinstance(fmus, dict) and parts[0] in fmus:
+    if len(parts) == 2 and isinstance(fmus, dict) and isinstance(fmus.get(parts[0]), dict):
         return ("fmus", parts[0], "parameters", parts[1])
     return tuple(parts)
 
 
-def set_key(data: dict[str, Any], key: str, value: Any) -> tuple[str, ...]:
-    """Apply one typed override (``UNIT.PARAM`` or a scenario key path); the path it set."""
-    parts = [p for p in key.split(".") if p]
+def _set(data: dict[str, Any], parts: list[str], value: Any) -> tuple[str, ...]:
+    """Set the override ``parts`` to ``value``, making the mappings on the way; the path set."""
     path = override_path(data, parts)
-    node: Any = data
+    node = data
     for p in path[:-1]:
-        nxt = node.get(p) if isinstance(node, dict) else None
+        nxt = node.get(p)
         if not isinstance(nxt, dict):
-            if not isinstance(node, dict):
-                return path  # a unit spec that is not a mapping: validation reports it
             nxt = node[p] = {}
         node = nxt
     node[path[-1]] = value
     return path
+
+
+def set_key(data: dict[str, Any], key: str, value: Any) -> tuple[str, ...]:
+    """Apply one typed override (``UNIT.PARAM`` or a scenario key path); the path it set."""
+    return _set(data, key_parts(key), value)
 
 
 def load_scenario_partial(

@@ -27,7 +27,13 @@ from typing import Any, Protocol
 
 from orchestrator.errors import InputError, Problem, ScenarioError
 from orchestrator.run.runner import Prepared, run_scenario
-from orchestrator.scenario.model import Scenario, Variant, load_scenario, override_path
+from orchestrator.scenario.model import (
+    Scenario,
+    Variant,
+    key_parts,
+    load_scenario,
+    override_path,
+)
 
 __all__ = [
     "VariantTask",
@@ -73,8 +79,7 @@ def _relocate(problems: Iterable[Problem], base: Scenario, index: int, v: Varian
     assert base.sweep is not None
     targets: dict[str, tuple[Any, ...]] = {}
     for key in v.set:
-        parts = [p for p in key.split(".") if p]
-        target = ".".join(override_path(src.data, parts))
+        target = ".".join(override_path(src.data, key_parts(key)))
         if base.sweep.variants:
             targets[target] = ("sweep", "variants", index, "set", key)
         else:
