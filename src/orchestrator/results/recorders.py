@@ -20,12 +20,19 @@ from typing import Any, Protocol
 import numpy as np
 from fmpy.model_description import ModelDescription, ModelVariable
 
+from orchestrator.cosim.system import Plan
 from orchestrator.fmi.unit import Unit, unit_of
-from orchestrator.results.mdf import MdfChannel, MdfGroup, MdfRecorder, header_comment, read_group, read_header
 from orchestrator.observers.metrics import compute_metrics
 from orchestrator.results.csvfile import CsvRecorder
+from orchestrator.results.mdf import (
+    MdfChannel,
+    MdfGroup,
+    MdfRecorder,
+    header_comment,
+    read_group,
+    read_header,
+)
 from orchestrator.scenario.model import MetricsSpec, Scenario, Signal
-from orchestrator.cosim.system import Plan
 
 __all__ = [
     "Recorder",
