@@ -208,13 +208,16 @@ class Master:
                     return r, False, _End(fault)
             errors = self.log.error_count
             res = stepper.run(k, min(stride, count - r), r, clamp)
-            done, fault, ended_by = self._classify(res, k, r, errors)
-            if fault is not None:
-                return r + done, True, _End(fault)
-            r += done
-            t_end = t0 + (n + r) * h
+            ended_by = res.ended_by
+            if res.failure is not None or ended_by is not None:
+                done, fault, ended_by = self._classify(res, k, r, errors)
+                if fault is not None:
+                    return r + done, True, _End(fault)
+                r += done
+            else:
+                r += res.done
             for hook_after in after:
-                fault = hook_after(n + r - 1, t_end, self.real, self.ints)
+                fault = hook_after(n + r - 1, t0 + (n + r) * h, self.real, self.ints)
                 if fault is not None:
                     return r, False, _End(fault, ended_by)
             if ended_by is not None or res.stopped:
