@@ -16,51 +16,33 @@ import grimp
 SRC = Path(__file__).resolve().parents[1] / "src" / "orchestrator"
 
 
-def circles(edges: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module (Tarjan's algorithm)."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    found: list[list[str]] = []
-
-    def visit(v: str) -> None:
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        on_stack.add(v)
-        for w in edges.get(v, ()):
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in on_stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            scc = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                scc.append(w)
-                if w == v:
-                    break
-            if len(scc) > 1:
-                found.append(sorted(scc))
-
-    for v in sorted(edges):
-        if v not in index:
-            visit(v)
+def circles(graph: grimp.ImportGraph) -> list[tuple[str, ...]]:
+    """Every import ``a -> b`` that closes a circle: a chain of imports leads from ``b`` back to
+    ``a``; each circle as that chain, from ``a``."""
+    found = []
+    for a in sorted(graph.modules):
+        for b in sorted(graph.find_modules_directly_imported_by(a)):
+            back = graph.find_shortest_chain(importer=b, imported=a)
+            if back is not None:
+                found.append((a, *back))
     return found
 
 
 def test_the_circle_finder_finds_a_circle() -> None:
-    assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
-    assert circles({"a": {"b"}, "b": set()}) == []
+    graph = grimp.ImportGraph()
+    for a, b in (("p.a", "p.b"), ("p.b", "p.c"), ("p.c", "p.a"), ("p.d", "p.a")):
+        graph.add_import(importer=a, imported=b)
+    assert circles(graph) == [
+        ("p.a", "p.b", "p.c", "p.a"),
+        ("p.b", "p.c", "p.a", "p.b"),
+        ("p.c", "p.a", "p.b", "p.c"),
+    ]
 
 
 def test_no_module_of_the_orchestrator_is_in_an_import_circle() -> None:
     graph = grimp.build_graph("orchestrator")
-    edges = {m: set(graph.find_modules_directly_imported_by(m)) for m in graph.modules}
-    assert len(edges) > 40  # the whole package was read
-    assert circles(edges) == []
+    assert len(graph.modules) > 40  # the whole package was read
+    assert circles(graph) == []
 
 
 def test_no_module_imports_another_modules_private_names() -> None:

@@ -1,17 +1,7 @@
 """A sweep's variants: loading and checking them, running one, following the backends' progress.
 
-Every variant is checked (against its FMUs) before anything runs, so a typo in the last variant
-does not cost the first ones' run time. Variants then run on one of two backends that call the
-same :func:`run_variant` (and so :func:`orchestrator.run.runner.run_scenario`):
-
-* a local pool of worker processes (default: one per core), writing straight into the sweep's
-  results folder;
-* a Dask distributed cluster (``--scheduler tcp://HOST:PORT``, :mod:`orchestrator.sweep.on_dask`),
-  whose workers get the FMUs and any cycle file shipped with the tasks and send each variant's
-  results folder back, so they need no shared file system.
-
-Workers report the simulated time they have reached through a queue; the sweep shows variants
-done and the aggregate real-time factor (simulated seconds of all variants per wall second).
+Every back end (``on_pool``, ``on_dask``) runs :func:`run_variant` and waits through
+:func:`collect`; ``runner.run_sweep`` picks the back end and writes ``sweep.json``.
 """
 
 from __future__ import annotations
