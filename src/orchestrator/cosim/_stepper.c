@@ -62,6 +62,17 @@ typedef struct {
     long long ended_unit; /* a unit that asked to end the run (Discard + fmi2Terminated) */
     const volatile int *stop; /* set by a signal handler: end the block after this step */
     long long stopped;        /* the block ended because *stop was set */
+    /* Inputs fed from tables (scenario `inputs:`, cosim/tables.py). After step n, row n + 1
+       of the samples goes to the table slots of the shared buffers: the units gather it in
+       step n + 1, and the block row of step n (the values at t_{n+1}) shows it. Row 0 is put
+       there before the first step (master.py). table_rows is 0 without tables. */
+    const double *table_real;    /* table_rows x table_n_real */
+    const int *table_int;        /* table_rows x table_n_int */
+    long long table_rows;
+    long long table_n_real;
+    long long table_real_offset; /* first table slot in real[] */
+    long long table_n_int;
+    long long table_int_offset;  /* first table slot in ints[] */
 } system_t;
 
 static double now(void)
@@ -142,6 +153,14 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
             if (s->profile)
                 u->call_seconds += now() - t_call;
         }
+        if (s->table_rows > 0) { /* the table inputs from t_{n+1} on (run_block checked n + 1) */
+            if (s->table_n_real > 0)
+                memcpy(real + s->table_real_offset, s->table_real + (n + 1) * s->table_n_real,
+                       (size_t)s->table_n_real * sizeof(double));
+            if (s->table_n_int > 0)
+                memcpy(ints + s->table_int_offset, s->table_int + (n + 1) * s->table_n_int,
+                       (size_t)s->table_n_int * sizeof(int));
+        }
         double *row = s->block + (row0 + r) * cols;
         memcpy(row, real, (size_t)s->n_real * sizeof(double));
         for (long long j = 0; j < s->n_int; j++)
@@ -166,6 +185,10 @@ static PyObject *run_block(PyObject *self, PyObject *args)
     system_t *s = (system_t *)(uintptr_t)address;
     if (s == NULL || m < 0 || row0 < 0 || row0 + m > s->block_rows) {
         PyErr_SetString(PyExc_ValueError, "run_block: bad system or block length");
+        return NULL;
+    }
+    if (s->table_rows > 0 && (n0 < 0 || n0 + m >= s->table_rows)) {
+        PyErr_SetString(PyExc_ValueError, "run_block: steps beyond the input tables");
         return NULL;
     }
     s->fail_unit = -1;

@@ -114,6 +114,10 @@ class Master:
         self.times = np.zeros(block_steps, dtype=np.float64)
         self.step_every = step_every or {}
         self.stop = stop or StopFlag()
+        tab = plan.tables
+        if tab is not None:  # step 0 gathers the table inputs' first row; the stepper the rest
+            self.real[tab.real_offset : tab.real_offset + tab.real.shape[1]] = tab.real[0]
+            self.ints[tab.int_offset : tab.int_offset + tab.ints.shape[1]] = tab.ints[0]
         self.stepper: Stepper = self._stepper(kernel, profile)
 
     def _stepper(self, kernel: str, profile: bool = False) -> Stepper:
@@ -131,7 +135,8 @@ class Master:
         )
 
     def read_outputs(self) -> np.ndarray:
-        """Fill the buffers from every unit's outputs (after initialisation)."""
+        """Fill the buffers from every unit's outputs (after initialisation); the row of the
+        start time, with the values initialization set for the table inputs."""
         for lay in self.plan.layouts:
             u = lay.unit
             for vr, sl, values, fn, call in (
@@ -148,6 +153,11 @@ class Master:
         row = np.empty(len(self.plan.columns))
         row[: self.n_real] = self.real
         row[self.n_real :] = self.ints
+        tab = self.plan.tables
+        if tab is not None:
+            r0, i0 = tab.real_offset, self.n_real + tab.int_offset
+            row[r0 : r0 + len(tab.initial_real)] = tab.initial_real
+            row[i0 : i0 + len(tab.initial_int)] = tab.initial_int
         return row
 
     def run(

@@ -11,6 +11,11 @@ Units with ``step_multiple`` k are stepped every k-th step over ``k h`` (libcosi
 multiples); between their steps their outputs hold. An ``fmi2Set*`` whose values are bit for bit
 those of the unit's previous set is skipped: an FMU keeps an input until it is set again, and a
 bench at a standstill re-sends the same pedal and speed values for minutes.
+
+Inputs fed from tables have slots in the shared buffers (:mod:`.system`); after every step ``n``
+both steppers copy row ``n + 1`` of the plan's samples (:mod:`.tables`) into them, one copy per
+buffer, so the units gather them in the next step and the block row shows the value from
+``t_{n+1}`` on. Nothing is interpolated in the loop.
 """
 
 from __future__ import annotations
@@ -96,6 +101,14 @@ class _System(Structure):
         ("ended_unit", c_longlong),
         ("stop", c_void_p),
         ("stopped", c_longlong),
+        # inputs fed from tables (_stepper.c): row n + 1 into the slots after step n
+        ("table_real", c_void_p),
+        ("table_int", c_void_p),
+        ("table_rows", c_longlong),
+        ("table_n_real", c_longlong),
+        ("table_real_offset", c_longlong),
+        ("table_n_int", c_longlong),
+        ("table_int_offset", c_longlong),
     ]
 
 
@@ -189,6 +202,12 @@ class Stepper:
         self.profile = profile
         self.stop = stop if stop is not None else np.zeros(1, dtype=np.int32)
         self.io = [_unit_io(lay, step_every.get(lay.unit.name, 1)) for lay in plan.layouts]
+        self.tables = plan.tables
+
+    def _check_table_rows(self, first_step: int, steps: int) -> None:
+        tab = self.tables
+        if tab is not None and (first_step < 0 or first_step + steps >= tab.rows):
+            raise ValueError("run_block: steps beyond the input tables")
 
     def run(
         self,
@@ -239,6 +258,13 @@ class CStepper(Stepper):
         s.t0, s.h = self.t0, self.h
         s.profile = 1 if self.profile else 0
         s.stop = address(self.stop)
+        tab = self.tables
+        if tab is not None:
+            s.table_real = address(tab.real) if tab.real.size else None
+            s.table_int = address(tab.ints) if tab.ints.size else None
+            s.table_rows = tab.rows
+            s.table_n_real, s.table_real_offset = tab.real.shape[1], tab.real_offset
+            s.table_n_int, s.table_int_offset = tab.ints.shape[1], tab.int_offset
         self._system = s
         self._address = ctypes.addressof(s)
 
@@ -313,6 +339,17 @@ class PythonStepper(Stepper):
             self._prepared.append(
                 (io.name, u.component, io.step_every, pre, primed, u.do_step_fn, post, u)
             )
+        # after step n: row n + 1 of the samples into the table slots, one memmove per buffer
+        self._table_copies: list[tuple[int, int, int]] = []  # (destination, source, row bytes)
+        tab = self.tables
+        if tab is not None:
+            for buf, offset, samples in (
+                (self.real, tab.real_offset, tab.real),
+                (self.ints, tab.int_offset, tab.ints),
+            ):
+                if samples.shape[1]:
+                    row_bytes = samples.shape[1] * samples.itemsize
+                    self._table_copies.append((address(buf, offset), address(samples), row_bytes))
 
     def run(
         self,
@@ -323,10 +360,13 @@ class PythonStepper(Stepper):
     ) -> BlockResult:
         """Steps ``first_step ..`` into block rows ``row0 ..``. ``clamp(unit index, gathered
         Real inputs, t)`` may change a unit's inputs before they are set (limits)."""
+        self._check_table_rows(first_step, steps)
         t0, h = self.t0, self.h
         real, ints, block = self.real, self.ints, self.block
         n_real = len(real)
         has_ints = len(ints) > 0
+        copies = self._table_copies
+        memmove = ctypes.memmove
         stop = _view(self.stop)  # a memoryview's item is a plain int: nothing allocated
         ended: str | None = None
         for r in range(steps):
@@ -359,6 +399,8 @@ class PythonStepper(Stepper):
                     st = fn(comp, vr, cnt, buf)
                     if st > fmi2Warning:
                         return BlockResult(r, Failure(name, call, st))
+            for dst, src, row_bytes in copies:  # the table inputs from t_{n+1} on
+                memmove(dst, src + (n + 1) * row_bytes, row_bytes)
             block[row, :n_real] = real
             if has_ints:
                 block[row, n_real:] = ints

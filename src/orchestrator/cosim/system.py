@@ -10,17 +10,22 @@ prints the order and those delayed connections.
 All numeric outputs of all units live in two flat buffers, one float64 (Real) and one int32
 (Integer and Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are
 a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are
-gathered from those buffers by index.
+gathered from those buffers by index. An input fed from a table (``inputs:``) has a slot of its
+own after all outputs, named as the input (``unit.input``), which the steppers fill from the
+table's samples (:mod:`.tables`): the unit gathers it like any output.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.cosim.tables import TableSlots, sample_feeds
 from orchestrator.fmi.unit import Unit
 from orchestrator.scenario.model import Connection, Scenario
+from orchestrator.scenario.tables import Feed
 
 __all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
 
@@ -119,6 +124,7 @@ class Plan:
     real_index: dict[str, int]
     int_index: dict[str, int]
     delayed: list[Connection] = field(default_factory=list)
+    tables: TableSlots | None = None  # inputs fed from tables: their slots and samples
 
     @property
     def columns(self) -> list[str]:
@@ -138,8 +144,11 @@ def _i64(values: list[int]) -> np.ndarray:
     return np.array(values, dtype=np.intp)
 
 
-def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
-    """Lay out buffers for checked scenario and units (check.py guarantees names are valid)."""
+def plan_system(
+    scenario: Scenario, units: dict[str, Unit], feeds: Sequence[Feed] = (), n_steps: int = 0
+) -> Plan:
+    """Lay out buffers for checked scenario and units (check.py guarantees names are valid),
+    with a slot for each table input, sampled at the ``n_steps`` steps of the run."""
     order, delayed = stepping(scenario)
 
     real_names: list[str] = []
@@ -168,19 +177,27 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
             [v.valueReference for v in bools],
             slice(b0, len(int_names)),
         )
+    tables = None
+    if feeds:
+        tables = sample_feeds(
+            feeds, scenario.start_time, scenario.step, n_steps, len(real_names), len(int_names)
+        )
+        real_names += tables.real_names
+        int_names += tables.int_names
     real_index = {n: i for i, n in enumerate(real_names)}
     int_index = {n: i for i, n in enumerate(int_names)}
+    sources = [(str(c.src), c.dst) for c in scenario.connections]
+    sources += [(str(f.signal), f.signal) for f in feeds]  # a table input gathers its own slot
 
     layouts = []
     for name in order:
         u = units[name]
         inputs: dict[str, list[tuple[int, int]]] = {"Real": [], "Integer": [], "Boolean": []}
-        for c in scenario.connections:
-            if c.dst.unit != name:
+        for src, dst in sources:
+            if dst.unit != name:
                 continue
-            var = u.variables[c.dst.var]
+            var = u.variables[dst.var]
             kind = "Integer" if var.type == "Enumeration" else var.type
-            src = str(c.src)
             idx = real_index[src] if kind == "Real" else int_index[src]
             inputs[kind].append((var.valueReference, idx))
         rvr, rsl, ivr, isl, bvr, bsl = outs[name]
@@ -201,4 +218,4 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
                 bool_in_src=_i64([i for _, i in inputs["Boolean"]]),
             )
         )
-    return Plan(order, layouts, real_names, int_names, real_index, int_index, delayed)
+    return Plan(order, layouts, real_names, int_names, real_index, int_index, delayed, tables)

@@ -307,12 +307,18 @@ class Unit:
                 elif var.type == "String":
                     self.fmu.setString(vr, [str(value)])
 
-    def initialize(self, start_time: float, stop_time: float) -> None:
+    def initialize(
+        self, start_time: float, stop_time: float, inputs: dict[str, Any] | None = None
+    ) -> None:
+        """``inputs`` (the table inputs' first values) are set in initialization mode, where
+        fmpy's simulate_fmu sets its input signals."""
         assert self.fmu is not None
         with self._setup("fmi2SetupExperiment"):
             self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         with self._setup("fmi2EnterInitializationMode"):
             self.fmu.enterInitializationMode()
+        if inputs:
+            self.set_values(inputs)
         with self._setup("fmi2ExitInitializationMode"):
             self.fmu.exitInitializationMode()
 

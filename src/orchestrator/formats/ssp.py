@@ -25,6 +25,7 @@ from typing import Any
 from fmpy.model_description import ModelDescription
 
 from benchphysics.cycles import is_cycle_file
+from orchestrator.errors import InputError
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.model import Scenario
 from orchestrator.scenario.ssp import DYNOBED, EXTRAS, SSC, SSD, SSV, qname
@@ -131,8 +132,16 @@ def _extras(s: Scenario, cycle: str | None) -> bytes:
 
 
 def export_ssp(scenario: Scenario, out: Path) -> Path:
-    """Check the scenario and write it with its FMUs and parameter values as an SSP archive."""
+    """Check the scenario and write it with its FMUs and parameter values as an SSP archive.
+
+    Raises InputError for a scenario with input tables (``inputs:``), which SSP 1.0 has no
+    element for; exported as extras, their files would be left behind."""
     prep = Prepared(scenario)
+    if scenario.inputs:
+        raise InputError(
+            "inputs: (inputs fed from tables) cannot be exported to SSP: SSP 1.0 has no element "
+            "for them; export the scenario without them"
+        )
     fmus = _fmu_names(scenario)
     cycle_value: str | None = None
     cycle_csv: tuple[str, str] | None = None

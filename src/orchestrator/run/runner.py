@@ -29,8 +29,14 @@ from orchestrator.observers.progress import ProgressObserver
 from orchestrator.observers.tracecheck import TraceCheckObserver
 from orchestrator.results.recorders import Recorder, open_recorders, unrecorded_outputs
 from orchestrator.run.summary import CycleInfo, ResultFiles, RunEnd, RunSummary, Timing
-from orchestrator.scenario.check import check_scenario, load_descriptions, stop_time_of
+from orchestrator.scenario.check import (
+    check_scenario,
+    load_descriptions,
+    stop_time_of,
+    table_feeds,
+)
 from orchestrator.scenario.model import Scenario, load_scenario_partial, sort_problems
+from orchestrator.scenario.tables import read_tables
 
 __all__ = [
     "run_scenario",
@@ -70,10 +76,13 @@ class Prepared:
             problems += e.problems
         self.descriptions, load_problems = load_descriptions(scenario)
         problems += load_problems
+        tables, table_problems = read_tables(scenario)
+        problems += table_problems
         duration = self.cycle.duration if self.cycle else None
-        problems += check_scenario(scenario, self.descriptions, duration)
+        problems += check_scenario(scenario, self.descriptions, duration, tables)
         if problems:
             raise ScenarioError(sort_problems(problems))
+        self.feeds = table_feeds(scenario, self.descriptions, tables)  # inputs from tables
         stop = stop_time_of(scenario, duration)
         assert stop is not None
         self.stop_time = stop
@@ -290,12 +299,13 @@ class _Run:
         params = _parameters(prep, self.out)
         for name in s.fmus:
             self.units[name] = Unit(name, s.fmu_path(name), prep.descriptions[name])
+        self.plan = plan = plan_system(s, self.units, prep.feeds, prep.n_steps)
+        table_start = plan.tables.initial_values() if plan.tables else {}
         for name, unit in self.units.items():
             unit.instantiate(self.log, s.start_time)
             unit.set_values(params[name])
             unit.set_values(dict(s.fmus[name].start))
-            unit.initialize(s.start_time, prep.stop_time)
-        self.plan = plan = plan_system(s, self.units)
+            unit.initialize(s.start_time, prep.stop_time, table_start.get(name))
         self.master = master = Master(
             plan,
             self.log,

@@ -24,8 +24,9 @@ from orchestrator.fmi.unit import (
 from orchestrator.scenario.contract import check_contract, load_contract
 from orchestrator.scenario.limits import check_limits
 from orchestrator.scenario.model import Scenario, Signal
+from orchestrator.scenario.tables import Feed, Table, read_tables, value_problem
 
-__all__ = ["check_scenario", "load_descriptions", "stop_time_of"]
+__all__ = ["check_scenario", "load_descriptions", "stop_time_of", "table_feeds"]
 
 
 def load_descriptions(
@@ -168,21 +169,37 @@ def check_scenario(
     scenario: Scenario,
     descriptions: dict[str, ModelDescription],
     cycle_duration: float | None = None,
+    tables: dict[int, Table] | None = None,
 ) -> list[Problem]:
     """Everything that can be known wrong before a step is taken.
 
     Parts of the scenario that failed validation (``scenario.pruned``) and units whose FMU could
     not be loaded are left out, so that one mistake gives one message, not a trail of them.
+    ``tables`` are the input tables :func:`read_tables` read (read here, with their problems,
+    when not given).
     """
     c = _Checker(scenario, descriptions)
+    if tables is None:
+        tables, problems = read_tables(scenario)
+        c.problems += problems
     c.contracts()
     c.values()
+    c.tables(tables)
     c.connections()
     c.signals()
     c.timing(cycle_duration)
     if not c.pruned(("limits",)):
         c.problems += check_limits(scenario, functools.partial(c.lookup, brief=True))
     return c.problems
+
+
+def table_feeds(
+    scenario: Scenario, descriptions: dict[str, ModelDescription], tables: dict[int, Table]
+) -> list[Feed]:
+    """The input tables of a checked scenario as feeds, one per input fed, in listing order."""
+    c = _Checker(scenario, descriptions)
+    c.tables(tables)
+    return c.feeds
 
 
 class _Checker:
@@ -192,6 +209,9 @@ class _Checker:
         self.md = descriptions
         self.vars = {name: variables_of(md) for name, md in descriptions.items()}
         self.problems: list[Problem] = []
+        self.feeds: list[Feed] = []
+        self.table_fed: dict[str, tuple[int, tuple[Any, ...]]] = {}  # input -> (item, key)
+        self.unread_units: set[str] = set()  # units of a `unit:` table that did not read
 
     def add(self, key: tuple[Any, ...], message: str) -> None:
         self.problems.append(self.src.problem(key, message))
@@ -264,6 +284,99 @@ class _Checker:
                     elif msg := _type_ok(var, value):
                         self.add(key, msg)
 
+    def tables(self, tables: dict[int, Table]) -> None:
+        """``inputs:``: each column names an input of its unit, fed by nothing else, of a type
+        and unit the column can feed (docs/scenarios.md#inputs-from-tables).
+
+        An input a table names is taken as fed even when the table cannot feed it (the file
+        does not read, a value is wrong), so that one mistake is one message, not also "input
+        not connected"; so are all inputs of a ``unit:`` whose file did not read."""
+        if self.pruned(("inputs",)):
+            return
+        for i, spec in enumerate(self.s.inputs):
+            table = tables.get(i)
+            shift = self._shift_steps(i, spec.time_shift)
+            if spec.unit is not None:
+                if table is None:
+                    self.unread_units.add(spec.unit)
+                    continue  # the file's problem is reported
+                targets = self._unit_targets(i, spec.unit, table)
+            else:
+                mapping = not isinstance(spec.to, Signal)
+                targets = {
+                    column: (sig, ("inputs", i, "to", column) if mapping else ("inputs", i, "to"))
+                    for column, sig in spec.targets().items()
+                }
+            for column, (sig, key) in targets.items():
+                self._feed(i, table, column, sig, key, shift)
+
+    def _shift_steps(self, i: int, shift: float) -> int:
+        k = shift / self.s.step
+        if abs(k - round(k)) > 1e-6 * max(1.0, abs(k)):
+            self.add(
+                ("inputs", i, "time_shift"),
+                f"{shift} s is not a whole number of steps of {self.s.step} s",
+            )
+        return int(round(k))
+
+    def _unit_targets(
+        self, i: int, unit: str, table: Table
+    ) -> dict[str, tuple[Signal, tuple[Any, ...]]]:
+        key: tuple[Any, ...] = ("inputs", i, "unit")
+        if unit not in self.s.fmus:
+            units = ", ".join(self.s.fmus)
+            self.add(key, f"no unit {unit!r} (units: {units}){did_you_mean(unit, self.s.fmus)}")
+            return {}
+        return {column: (Signal(unit=unit, var=column), key) for column in table.columns}
+
+    def _feed(
+        self,
+        i: int,
+        table: Table | None,
+        column: str,
+        sig: Signal,
+        key: tuple[Any, ...],
+        shift: int,
+    ) -> None:
+        """Column ``column`` of ``table`` (None: the file did not read) into ``sig``."""
+        col = table.columns.get(column) if table is not None else None
+        if table is not None and col is None:
+            if column in table.unusable:
+                self.add(key, table.unusable[column])
+            else:
+                what = "column" if table.kind == "csv" else "channel"
+                names = table.names[1:] if table.kind == "csv" else table.names
+                shown = f" (columns: {', '.join(table.names)})" if table.kind == "csv" else ""
+                near = did_you_mean(column, names)
+                self.add(key, f"{table.file} has no {what} {column!r}{shown}{near}")
+        var = self.lookup(sig, key, "input") if table is None or col is not None else None
+        if var is None:
+            return
+        if var.causality != "input":
+            self.add(key, f"{sig} is {_a(var.causality)}, not an input")
+            return
+        signal = str(sig)
+        if signal in self.table_fed:
+            self.add(key, f"{signal} is already fed by inputs[{self.table_fed[signal][0]}]")
+            return
+        self.table_fed[signal] = (i, key)
+        if col is None:
+            return
+        if var.type not in ("Real", "Integer", "Enumeration", "Boolean"):
+            self.add(key, f"{sig} is a {var.type} input; a table feeds Real, Integer, "
+                          "Enumeration and Boolean inputs")  # fmt: skip
+            return
+        declared = unit_of(var)
+        if col.unit and declared and col.unit != declared:
+            self.add(key, f"unit mismatch: {column} of {col.file.name} is in {col.unit}, "
+                          f"{sig} in {declared}")  # fmt: skip
+            return
+        problem = value_problem(col, var, sig)
+        if problem:
+            self.add(key, problem)
+            return
+        self.feeds.append(Feed(sig, var, col, shift, i))
+
     def connections(self) -> None:
         fed: dict[str, int] = {}
         for i, conn in enumerate(self.s.connections):
@@ -281,7 +394,7 @@ class _Checker:
                 self.add(key, f"{dst} is already fed by connections[{fed[dst]}]")
             else:
                 fed[dst] = i
-        if not self.pruned(("connections",)):
+        if not self.pruned(("connections",), ("inputs",)):
             self._inputs(fed)
 
     def _compatible(
@@ -307,7 +420,22 @@ class _Checker:
                 if var.causality != "input":
                     continue
                 signal = f"{name}.{var.name}"
-                if signal in fed and var.name in spec.start:
+                table = self.table_fed.get(signal)
+                if table is not None and signal in fed:
+                    self.add(
+                        table[1],
+                        f"{signal} is connected (connections[{fed[signal]}]); an input is fed "
+                        "by a connection or by a table, not both",
+                    )
+                elif table is not None and var.name in spec.start:
+                    self.add(
+                        ("fmus", name, "start", var.name),
+                        f"{signal} is fed from a table (inputs[{table[0]}]); a start value for "
+                        "it would be overwritten at every step",
+                    )
+                elif table is not None or name in self.unread_units:
+                    continue
+                elif signal in fed and var.name in spec.start:
                     self.add(
                         ("fmus", name, "start", var.name),
                         f"{signal} is connected (connections[{fed[signal]}]); "
@@ -343,11 +471,17 @@ class _Checker:
                 self._output(sig, key, ("Real", "Integer", "Enumeration", "Boolean"))
 
     def _output(self, sig: Signal, key: tuple[Any, ...], types: tuple[str, ...]) -> None:
+        """An output, or an input fed from a table (its replayed values are a column of the
+        results too)."""
         var = self.lookup(sig, key, "output")
         if var is None:
             return
-        if var.causality != "output":
-            self.add(key, f"{sig} is {_a(var.causality)}; only outputs are recorded and compared")
+        if var.causality != "output" and str(sig) not in self.table_fed:
+            self.add(
+                key,
+                f"{sig} is {_a(var.causality)}; only outputs and inputs fed from tables are "
+                "recorded and compared",
+            )
         elif var.type not in types:
             self.add(key, f"{sig} is a {var.type} output; expected {' or '.join(types)}")
 

@@ -38,6 +38,7 @@ __all__ = [
     "UnitSpec",
     "Connection",
     "Signal",
+    "TableInputSpec",
     "RealtimeSpec",
     "LimitSpec",
     "LimitsSpec",
@@ -151,6 +152,61 @@ class UnitSpec(_Strict):
         if not isinstance(v, str) or not v.strip():
             raise ValueError(f"expected the path of an FMU file (got {_shown(v)})")
         return v
+
+
+def _targets(v: Any) -> Any:
+    """``to:`` of an input table: ``UNIT.INPUT`` (with ``channel``) or ``{COLUMN: UNIT.INPUT}``."""
+    if v is None or isinstance(v, Signal):
+        return v
+    if isinstance(v, dict):
+        if not v:
+            raise ValueError("expected at least one COLUMN: UNIT.INPUT")
+        out = {}
+        for column, target in v.items():
+            if not isinstance(column, str):
+                raise ValueError(f"a column is named by a string (got {_shown(column)})")
+            try:
+                out[column] = _signal(target)
+            except ValueError as e:
+                raise ValueError(f"{column}: {e}") from None
+        return out
+    return _signal(v)
+
+
+class TableInputSpec(_Strict):
+    """One item of ``inputs:``: columns of a CSV file or channels of an MDF file that feed
+    unconnected inputs (docs/scenarios.md#inputs-from-tables)."""
+
+    file: StrictStr = Field(description="CSV or MDF file, relative to the scenario file")
+    to: Annotated[Signal | dict[str, Signal] | None, BeforeValidator(_targets)] = Field(
+        None, description="UNIT.INPUT (with channel), or {COLUMN: UNIT.INPUT}"
+    )
+    unit: StrictStr | None = Field(None, description="every CSV column by name to this unit")
+    channel: StrictStr | None = Field(None, description="the column or channel that to: takes")
+    group: StrictInt | StrictStr | None = Field(
+        None, description="MDF channel group (index or acquisition name) of the channels"
+    )
+    time_shift: Number = Field(0.0, description="s added to the table's times (whole steps)")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> TableInputSpec:
+        if (self.to is None) == (self.unit is None):
+            raise ValueError(
+                "give either to: (COLUMN: UNIT.INPUT, or a channel: and its UNIT.INPUT) or "
+                "unit: (the columns by name to that unit's inputs)"
+            )
+        if isinstance(self.to, Signal) and self.channel is None:
+            raise ValueError(f"to: {self.to} takes one column: name it with channel:")
+        if self.channel is not None and not isinstance(self.to, Signal):
+            raise ValueError("channel: goes with to: UNIT.INPUT (one column to one input)")
+        return self
+
+    def targets(self) -> dict[str, Signal]:
+        """Column -> input, as given by ``to:`` (``unit:`` is resolved against the file)."""
+        if isinstance(self.to, Signal):
+            assert self.channel is not None
+            return {self.channel: self.to}
+        return dict(self.to or {})
 
 
 class MetricPair(_Strict):
@@ -387,6 +443,9 @@ class Scenario(_Strict):
     trace_check: TraceCheckSpec | None = Field(default_factory=TraceCheckSpec)
     realtime: RealtimeSpec = Field(default_factory=RealtimeSpec)
     limits: LimitsSpec = Field(default_factory=LimitsSpec)
+    inputs: list[TableInputSpec] = Field(
+        default_factory=list, description="inputs fed from CSV or MDF tables"
+    )
     sweep: SweepSpec | None = None
     # Where the scenario came from, to resolve relative paths and locate problems.
     source_file: Path | None = Field(default=None, exclude=True)
