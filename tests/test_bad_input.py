@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from orchestrator.cli import main
@@ -122,6 +123,41 @@ def out_dir(kind: str) -> Setup:
         return ["--out", str(out), "--set", "stop_time=1", *extra]
 
     return setup
+
+
+PEDAL_CSV = "time,accel_pedal\n0,0\n1,0.5\n"
+UNPLUG_ACCEL = "  - driver.accel_pedal -> powertrain.accel_pedal\n"
+
+
+def table_input(items: list[str], files: dict[str, str], unplug: str | None = None) -> Setup:
+    """Append ``inputs:`` with ``items`` (one line each) to the scenario, write ``files`` beside
+    it (``*.mf4``: the CSV text as an MDF file's channels) and remove the connection ``unplug``
+    (the table takes over its input)."""
+
+    def setup(scenario: Path) -> list[str]:
+        for name, text in files.items():
+            if name.endswith(".mf4"):
+                _mdf_from_csv(scenario.parent / name, text)
+            else:
+                (scenario.parent / name).write_text(text)
+        if unplug is not None:
+            edit(unplug, "")(scenario)
+        with open(scenario, "a") as f:
+            f.write("inputs:\n" + "".join(f"  - {item}\n" for item in items))
+        return []
+
+    return setup
+
+
+def _mdf_from_csv(path: Path, text: str) -> None:
+    from asammdf import MDF, Signal
+
+    rows = [line.split(",") for line in text.strip().splitlines()]
+    data = np.array(rows[1:], dtype=float)
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(data[:, j], data[:, 0], name=n) for j, n in enumerate(rows[0]) if j])
+    mdf.save(path, overwrite=True)
+    mdf.close()
 
 
 Y = "nedc.yaml"
@@ -293,7 +329,7 @@ CASES = [
          "(connections[6]); a start value for it would be overwritten at every step"),
     Case("record-input", "recording an input", args("--set", "record.variables=[roadload.grade]"),
          "--set record.variables=[roadload.grade]: record.variables[0]: roadload.grade is an "
-         "input; only outputs are recorded and compared"),
+         "input; only outputs and inputs fed from tables are recorded and compared"),
     Case("metric-unknown", "a metric comparing an unknown variable",
          edit("distance: roadload.distance", "distance: roadload.distanse"),
          f"{Y}:96: metrics.distance: roadload (RoadLoad) has no variable 'distanse' (did you "
@@ -302,6 +338,77 @@ CASES = [
          args("--set", "cycle_parameter=driver.kp"),
          "--set cycle_parameter=driver.kp: cycle_parameter: driver.kp must be a String "
          "parameter"),
+    # -- inputs from tables --
+    Case("input-file-missing", "an input table that does not exist",
+         table_input(["{file: pedal.csv, channel: accel_pedal, to: powertrain.accel_pedal}"], {},
+                     UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].file: <dir>/scenarios/pedal.csv: cannot read input table (No "
+         "such file or directory)"),
+    Case("input-column-missing", "an input table without the column named",
+         table_input(["{file: pedal.csv, to: {accel: powertrain.accel_pedal}}"],
+                     {"pedal.csv": PEDAL_CSV}, UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].to.accel: <dir>/scenarios/pedal.csv has no column 'accel' "
+         "(columns: time, accel_pedal) (did you mean 'accel_pedal'?)"),
+    Case("input-channel-missing", "an MDF file without the channel named",
+         table_input(["{file: run.mf4, channel: driver.accel, to: powertrain.accel_pedal}"],
+                     {"run.mf4": "t,driver.accel_pedal\n0,0\n1,0.5\n"}, UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].channel: <dir>/scenarios/run.mf4 has no channel "
+         "'driver.accel' (did you mean 'driver.accel_pedal'?)"),
+    Case("input-time-back", "an input table whose time goes back",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel_pedal}}"],
+                     {"pedal.csv": "time,accel_pedal\n0,0\n2,0.5\n1.5,0.2\n"}, UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].file: <dir>/scenarios/pedal.csv:4: time goes back from 2.0 "
+         "to 1.5 s (times must not decrease; a repeated time is an event)"),
+    Case("input-not-a-number", "a word in an input table",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel_pedal}}"],
+                     {"pedal.csv": "time,accel_pedal\n0,0\n1,full\n"}, UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].file: <dir>/scenarios/pedal.csv:3: 'full' is not a number"),
+    Case("input-connected", "a table for an input that is connected",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel_pedal}}"],
+                     {"pedal.csv": PEDAL_CSV}),
+         f"{Y}:98: inputs[0].to.accel_pedal: powertrain.accel_pedal is connected "
+         "(connections[0]); an input is fed by a connection or by a table, not both"),
+    Case("input-and-start", "a table for an input held under start",
+         table_input(["{file: grade.csv, unit: roadload}"],
+                     {"grade.csv": "time,grade [%]\n0,0\n100,2\n"}),
+         f"{Y}:68: fmus.roadload.start.grade: roadload.grade is fed from a table "
+         "(inputs[0]); a start value for it would be overwritten at every step"),
+    Case("input-fed-twice", "two tables for one input",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel_pedal}}",
+                      "{file: pedal.csv, channel: accel_pedal, to: powertrain.accel_pedal}"],
+                     {"pedal.csv": PEDAL_CSV}, UNPLUG_ACCEL),
+         f"{Y}:98: inputs[1].to: powertrain.accel_pedal is already fed by inputs[0]"),
+    Case("input-unknown-unit", "a table for an input of a misspelt unit",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrian.accel_pedal}}"],
+                     {"pedal.csv": PEDAL_CSV}),
+         f"{Y}:98: inputs[0].to.accel_pedal: no unit 'powertrian' (units: driver, "
+         "powertrain, roadload, testbed) (did you mean 'powertrain'?)"),
+    Case("input-unknown-variable", "a table for a misspelt input",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel}}"],
+                     {"pedal.csv": PEDAL_CSV}),
+         f"{Y}:98: inputs[0].to.accel_pedal: powertrain (EvPowertrain) has no variable "
+         "'accel' (did you mean 'accel_pedal'?)"),
+    Case("input-is-output", "a table for an output",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.shaft_torque}}"],
+                     {"pedal.csv": PEDAL_CSV}),
+         f"{Y}:98: inputs[0].to.accel_pedal: powertrain.shaft_torque is an output, not an "
+         "input"),
+    Case("input-unit-mismatch", "a column in rpm for an input in rad/s",
+         table_input(["{file: speed.csv, to: {speed: powertrain.shaft_speed}}"],
+                     {"speed.csv": "time,speed [rpm]\n0,0\n1,3000\n"},
+                     "  - testbed.dyno_speed -> powertrain.shaft_speed\n"),
+         f"{Y}:97: inputs[0].to.speed: unit mismatch: speed in speed.csv is in rpm, "
+         "powertrain.shaft_speed in rad/s"),
+    Case("input-to-and-unit", "an input table given both to: and unit:",
+         table_input(["{file: pedal.csv, unit: powertrain, to: {accel_pedal: "
+                      "powertrain.accel_pedal}}"], {"pedal.csv": PEDAL_CSV}),
+         f"{Y}:98: inputs[0]: give either to: (COLUMN: UNIT.INPUT, or a channel: and its "
+         "UNIT.INPUT) or unit: (the columns by name to that unit's inputs)"),
+    Case("input-shift", "a time shift that is not whole steps",
+         table_input(["{file: pedal.csv, to: {accel_pedal: powertrain.accel_pedal}, "
+                      "time_shift: 0.0005}"], {"pedal.csv": PEDAL_CSV}, UNPLUG_ACCEL),
+         f"{Y}:97: inputs[0].time_shift: 0.0005 s is not a whole number of steps of 0.001 "
+         "s"),
     # -- time --
     Case("step-does-not-divide", "a step that does not divide the run",
          args("--set", "step=0.0025", "--set", "stop_time=1.001"),

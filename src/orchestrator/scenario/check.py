@@ -301,12 +301,10 @@ class _Checker:
                     self.unread_units.add(spec.unit)
                     continue  # the file's problem is reported
                 targets = self._unit_targets(i, spec.unit, table)
+            elif isinstance(spec.to, Signal):  # channel: C, to: UNIT.INPUT
+                targets = {spec.channel or "": (spec.to, ("inputs", i, "channel"))}
             else:
-                mapping = not isinstance(spec.to, Signal)
-                targets = {
-                    column: (sig, ("inputs", i, "to", column) if mapping else ("inputs", i, "to"))
-                    for column, sig in spec.targets().items()
-                }
+                targets = {c: (sig, ("inputs", i, "to", c)) for c, sig in spec.targets().items()}
             for column, (sig, key) in targets.items():
                 self._feed(i, table, column, sig, key, shift)
 
@@ -338,18 +336,12 @@ class _Checker:
         key: tuple[Any, ...],
         shift: int,
     ) -> None:
-        """Column ``column`` of ``table`` (None: the file did not read) into ``sig``."""
-        col = table.columns.get(column) if table is not None else None
-        if table is not None and col is None:
-            if column in table.unusable:
-                self.add(key, table.unusable[column])
-            else:
-                what = "column" if table.kind == "csv" else "channel"
-                names = table.names[1:] if table.kind == "csv" else table.names
-                shown = f" (columns: {', '.join(table.names)})" if table.kind == "csv" else ""
-                near = did_you_mean(column, names)
-                self.add(key, f"{table.file} has no {what} {column!r}{shown}{near}")
-        var = self.lookup(sig, key, "input") if table is None or col is not None else None
+        """Column ``column`` of ``table`` (None: the file did not read) into ``sig``; problems
+        with the column at ``key``, with the input at ``to`` when the column is a ``channel``."""
+        column_key = key
+        if key[-1] == "channel":
+            key = ("inputs", i, "to")
+        var = self.lookup(sig, key, "input")
         if var is None:
             return
         if var.causality != "input":
@@ -360,22 +352,21 @@ class _Checker:
             self.add(key, f"{signal} is already fed by inputs[{self.table_fed[signal][0]}]")
             return
         self.table_fed[signal] = (i, key)
-        if col is None:
+        if table is None:
             return
-        if var.type not in ("Real", "Integer", "Enumeration", "Boolean"):
+        col = table.columns.get(column)
+        if col is None:
+            self.add(column_key, table.unusable.get(column) or _no_column(table, column))
+        elif var.type not in ("Real", "Integer", "Enumeration", "Boolean"):
             self.add(key, f"{sig} is a {var.type} input; a table feeds Real, Integer, "
                           "Enumeration and Boolean inputs")  # fmt: skip
-            return
-        declared = unit_of(var)
-        if col.unit and declared and col.unit != declared:
-            self.add(key, f"unit mismatch: {column} of {col.file.name} is in {col.unit}, "
-                          f"{sig} in {declared}")  # fmt: skip
-            return
-        problem = value_problem(col, var, sig)
-        if problem:
+        elif col.unit and unit_of(var) and col.unit != unit_of(var):
+            self.add(key, f"unit mismatch: {column} in {col.file.name} is in {col.unit}, "
+                          f"{sig} in {unit_of(var)}")  # fmt: skip
+        elif problem := value_problem(col, var, sig):
             self.add(key, problem)
-            return
-        self.feeds.append(Feed(sig, var, col, shift, i))
+        else:
+            self.feeds.append(Feed(sig, var, col, shift, i))
 
     def connections(self) -> None:
         fed: dict[str, int] = {}
@@ -519,6 +510,14 @@ class _Checker:
                 ("record", "interval"),
                 f"{s.record.interval} s is not a whole number of steps of {s.step} s",
             )
+
+
+def _no_column(table: Table, column: str) -> str:
+    if table.kind == "csv":
+        shown = ", ".join(table.names)
+        near = did_you_mean(column, table.names[1:])
+        return f"{table.file} has no column {column!r} (columns: {shown}){near}"
+    return f"{table.file} has no channel {column!r}{did_you_mean(column, table.names)}"
 
 
 def _a(word: str) -> str:

@@ -60,7 +60,9 @@ class Column:
         """``FILE:LINE`` of a CSV row, ``FILE: channel NAME, sample ROW (t = T s)`` in an MDF."""
         if self.kind == "csv":
             return f"{self.file}:{_csv_line(self.file, row)}"
-        return f"{self.file}: channel {self.name!r}, sample {row} (t = {self.times[row]!r} s)"
+        return (
+            f"{self.file}: channel {self.name!r}, sample {row} (t = {float(self.times[row])!r} s)"
+        )
 
 
 @dataclass
@@ -181,27 +183,18 @@ def value_problem(column: Column, var: ModelVariable, signal: Signal) -> str | N
     """Why ``column`` cannot feed ``var`` (a value that is not finite, not whole for an Integer,
     not 0 or 1 for a Boolean), at the first row that shows it; None if it can."""
     v = column.values
-    bad = np.flatnonzero(~np.isfinite(v))
-    if len(bad):
-        row = int(bad[0])
-        return f"{column.where(row)}: {column.name} is {v[row]!r}; a table holds finite numbers"
+    lo, hi = INT32
+    checks = [(~np.isfinite(v), "a table holds finite numbers")]
     if var.type in ("Integer", "Enumeration"):
-        lo, hi = INT32
-        bad = np.flatnonzero((v != np.round(v)) | (v < lo) | (v > hi))
-        if len(bad):
-            row = int(bad[0])
-            return (
-                f"{column.where(row)}: {column.name} is {v[row]!r}; {signal} is an {var.type} "
-                "input: give whole numbers (32 bits)"
-            )
+        what = f"{signal} is an {var.type} input: give whole numbers (32 bits)"
+        checks.append(((v != np.round(v)) | (v < lo) | (v > hi), what))
     elif var.type == "Boolean":
-        bad = np.flatnonzero((v != 0.0) & (v != 1.0))
+        checks.append(((v != 0.0) & (v != 1.0), f"{signal} is a Boolean input: give 0 or 1"))
+    for wrong, what in checks:
+        bad = np.flatnonzero(wrong)
         if len(bad):
             row = int(bad[0])
-            return (
-                f"{column.where(row)}: {column.name} is {v[row]!r}; {signal} is a Boolean "
-                "input: give 0 or 1"
-            )
+            return f"{column.where(row)}: {column.name} is {float(v[row])!r}; {what}"
     return None
 
 
@@ -248,12 +241,12 @@ def _read_csv(path: Path) -> Table:
     bad = np.flatnonzero(~np.isfinite(times))
     if len(bad):
         row = int(bad[0])
-        raise InputError(f"{path}:{_csv_line(path, row)}: time is {times[row]!r}")
+        raise InputError(f"{path}:{_csv_line(path, row)}: time is {float(times[row])!r}")
     if len(back):
         row = int(back[0]) + 1
         raise InputError(
-            f"{path}:{_csv_line(path, row)}: time goes back from {times[row - 1]!r} to "
-            f"{times[row]!r} s (times must not decrease; a repeated time is an event)"
+            f"{path}:{_csv_line(path, row)}: time goes back from {float(times[row - 1])!r} to "
+            f"{float(times[row])!r} s (times must not decrease; a repeated time is an event)"
         )
     columns = {
         n: Column(n, u, times, np.ascontiguousarray(data[:, j]), path, "csv")
@@ -392,12 +385,13 @@ def _time_problem(column: Column) -> str | None:
     t = column.times
     bad = np.flatnonzero(~np.isfinite(t))
     if len(bad):
-        return f"{column.where(int(bad[0]))}: time is {t[int(bad[0])]!r}"
+        return f"{column.where(int(bad[0]))}: time is {float(t[int(bad[0])])!r}"
     back = np.flatnonzero(np.diff(t) < 0)
     if len(back):
         row = int(back[0]) + 1
+        before, after = float(t[row - 1]), float(t[row])
         return (
-            f"{column.where(row)}: time goes back from {t[row - 1]!r} to {t[row]!r} s (times "
-            "must not decrease; a repeated time is an event)"
+            f"{column.where(row)}: time goes back from {before!r} to {after!r} s (times must not "
+            "decrease; a repeated time is an event)"
         )
     return None
