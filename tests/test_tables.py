@@ -219,7 +219,7 @@ REPLAY_STOP = "14"  # the NEDC's first launch starts at 11 s: pedals and speeds 
 
 
 def test_a_recorded_nedc_replayed_from_its_mf4_gives_the_same_bench(
-    tmp_path: Path, fmu_dir: Path
+    tmp_path: Path, fmu_dir: Path, capsys
 ) -> None:
     nedc = scenario_copy(tmp_path, fmu_dir, "nedc.yaml")
     replay = scenario_copy(tmp_path, fmu_dir, "nedc_replay.yaml")
@@ -227,6 +227,13 @@ def test_a_recorded_nedc_replayed_from_its_mf4_gives_the_same_bench(
     common = ["--quiet", "--no-plots", "--set", f"stop_time={REPLAY_STOP}"]
     common += ["--set", "record.interval=0.001"]  # every step: the replay needs every sample
     assert main([str(nedc), "--out", str(first), *common]) == 0
+    capsys.readouterr()
+    assert main(["check", str(replay)]) == 0
+    assert capsys.readouterr().out.splitlines()[-3:] == [
+        f"  from a table: results.mf4:driver.{pedal}_pedal -> {unit}.{pedal}_pedal "
+        "(interpolated, time_shift -1 step)"
+        for unit, pedal in (("powertrain", "accel"), ("powertrain", "brake"), ("roadload", "brake"))
+    ]
     second = tmp_path / "replayed"
     assert main([str(replay), "--out", str(second), *common]) == 0
     t1, a, _ = read_group(first / "results.mf4", "recorded")
@@ -325,3 +332,16 @@ def test_problems_of_input_tables_are_reported_at_once(nedc_scenario: Path, caps
         "groups 0 (recorded), 1 (metrics): choose one with group:",
         "  nedc.yaml:97: inputs[2].file: run.mf4 has no channel group 7 (it has 0 to 1)",
     ], err
+
+
+def test_export_ssp_refuses_input_tables(nedc_scenario: Path, tmp_path: Path, capsys) -> None:
+    (nedc_scenario.parent / "pedal.csv").write_text("time,accel_pedal\n0,0\n1,0.5\n")
+    text = nedc_scenario.read_text().replace(
+        "  - driver.accel_pedal -> powertrain.accel_pedal\n", ""
+    )
+    nedc_scenario.write_text(text + "inputs:\n  - {file: pedal.csv, unit: powertrain}\n")
+    assert main(["check", str(nedc_scenario)]) == 0
+    assert main(["export-ssp", str(nedc_scenario), str(tmp_path / "x.ssp")]) == 2
+    err = capsys.readouterr().err
+    assert "error: inputs: (inputs fed from tables) cannot be exported to SSP" in err, err
+    assert not (tmp_path / "x.ssp").exists()

@@ -100,6 +100,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     print(f"  order: {' -> '.join(order)}")
     for c in delayed:
         print(f"  one step delayed: {c}")
+    for f in prep.feeds:
+        how = "interpolated" if f.interpolated else "held"
+        k = f.shift_steps
+        shift = f", time_shift {k} step{'' if abs(k) == 1 else 's'}" if k else ""
+        col = f.column
+        print(f"  from a table: {col.file.name}:{col.name} -> {f.signal} ({how}{shift})")
     return 0
 
 
