@@ -138,14 +138,16 @@ def read_table(
 
 
 def read_tables(scenario: Scenario) -> tuple[dict[int, Table], list[Problem]]:
-    """Every table of ``inputs:`` (by item index), read once per file and channel group, and a
-    problem, at the item's ``file`` (or ``unit``, ``group``), for each that cannot be used."""
+    """Every table of ``inputs:`` (by item index), each file read once (an MDF file once per
+    channel group given, with the channels of all items that name it), and a problem, at the
+    item's ``file`` (or ``unit``, ``group``), for each that cannot be used."""
     tables: dict[int, Table] = {}
     problems: list[Problem] = []
     if ("inputs",) in scenario.pruned:
         return tables, problems
     src = scenario.source
-    csvs: dict[Path, Table | InputError] = {}
+    wanted: dict[tuple[Path, int | str | None], list[str]] = {}  # file, group -> channels
+    items: dict[int, tuple[Path, int | str | None]] = {}
     for i, spec in enumerate(scenario.inputs):
         path = scenario.resolve(spec.file)
         kind = kind_of(path)
@@ -154,28 +156,26 @@ def read_tables(scenario: Scenario) -> tuple[dict[int, Table], list[Problem]]:
                 src.problem(("inputs", i, "group"), "group: selects a channel group of an MDF "
                             f"file; {path.name} is a CSV file")
             )  # fmt: skip
-            continue
-        if kind == "mdf" and spec.unit is not None:
+        elif kind == "mdf" and spec.unit is not None:
             problems.append(
                 src.problem(("inputs", i, "unit"), "unit: matches the columns of a CSV file by "
                             f"name; name the channels of the MDF file {path.name} with to:")
             )  # fmt: skip
-            continue
+        else:
+            items[i] = key = (path, spec.group)
+            wanted.setdefault(key, []).extend(spec.targets() if kind == "mdf" else [])
+    read: dict[tuple[Path, int | str | None], Table | InputError] = {}
+    for key, channels in wanted.items():
         try:
-            if kind == "csv":
-                got = csvs.get(path)
-                if got is None:
-                    try:
-                        got = csvs[path] = read_table(path)
-                    except InputError as e:
-                        got = csvs[path] = e
-                if isinstance(got, InputError):
-                    raise got
-                tables[i] = got
-            else:
-                tables[i] = read_table(path, list(spec.targets()), spec.group)
+            read[key] = read_table(key[0], list(dict.fromkeys(channels)), key[1])
         except InputError as e:
-            problems.append(src.problem(("inputs", i, "file"), str(e)))
+            read[key] = e
+    for i, key in items.items():
+        got = read[key]
+        if isinstance(got, InputError):
+            problems.append(src.problem(("inputs", i, "file"), str(got)))
+        else:
+            tables[i] = got
     return tables, problems
 
 
