@@ -101,8 +101,19 @@ def test_cycles_command_lists_the_library(capsys) -> None:
 SHIPPED = sorted(p.name for p in (Path(__file__).resolve().parents[1] / "scenarios").glob("*.yaml"))
 
 
+# Scenarios that replay a recording (inputs:) need the run that records it, here a short one.
+RECORDED_FIRST = {
+    "nedc_replay.yaml": ("nedc.yaml", "results/nedc_every_step", "record.interval=0.001"),
+}
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_scenario_passes_check(tmp_path: Path, fmu_dir: Path, name: str) -> None:
     from .conftest import scenario_copy
 
+    if name in RECORDED_FIRST:
+        first, out, setting = RECORDED_FIRST[name]
+        path = str(scenario_copy(tmp_path, fmu_dir, first))
+        args = ["--out", str(tmp_path / out), "--set", setting, "--set", "stop_time=0.01"]
+        assert main([path, "--quiet", "--no-plots", *args]) == 0
     assert main(["check", str(scenario_copy(tmp_path, fmu_dir, name))]) == 0
