@@ -19,9 +19,12 @@ from typing import Any
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.enums import Fmi2Status
 
-from benchfmu import BenchSlave
-from canbridge import CanNode, DbcError, Network, load_network, open_bus
-from canbridge.codec import Rejection
+from benchfmu import BenchSlave, require
+
+require(("can", "cantools"), pip="python-can cantools")
+
+from canbridge import CanNode, DbcError, Network, load_network, open_bus  # noqa: E402
+from canbridge.codec import Rejection  # noqa: E402
 
 NODE = "TBC"
 DBC_NAME = "testbed.dbc"

@@ -17,7 +17,9 @@ per call signature and the values move with one ``attrgetter`` call or one ``__d
 from __future__ import annotations
 
 import functools
+import importlib
 import math
+import sys
 import traceback
 from collections.abc import Callable
 from operator import attrgetter
@@ -27,9 +29,32 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from benchphysics.params import param_info
+__all__ = ["BenchSlave", "require"]
 
-__all__ = ["BenchSlave"]
+
+def require(modules: tuple[str, ...], pip: str) -> None:
+    """Import ``modules``, which the FMU does not bundle but takes from the host's Python.
+
+    The first that fails raises ImportError naming it, this Python and ``pip install PIP``:
+    pythonfmu then fails fmi2Instantiate with that message (docs/native-hosts.md). A model
+    script calls it before it imports what needs them.
+    """
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except Exception as e:  # ImportError, or whatever a broken installation raises
+            where = f"Python {sys.version.split()[0]}, prefix {sys.prefix}"
+            text = (
+                f"{name} is not importable in this Python ({where}; {type(e).__name__}: {e}): "
+                f"pip install {pip} (into that Python, or a folder on PYTHONPATH)"
+            )
+            raise ImportError(text.replace("%", "%%")) from None  # the host formats printf-style
+
+
+# the physics needs numpy and scipy: checked here, before anything imports them
+require(("numpy", "scipy", "scipy.signal"), pip="numpy scipy")
+
+from benchphysics.params import param_info  # noqa: E402  (after the check)
 
 _TYPE_ATTRS = ("unit", "min", "max")
 # The calls whose exceptions reach the host with their traceback (pythonfmu itself reports only

@@ -26,7 +26,10 @@ add_library(pythonfmu-export SHARED
 target_include_directories(pythonfmu-export PRIVATE ${PYTHONFMU_EXPORT_SRC})
 target_link_libraries(pythonfmu-export PRIVATE Python3::Python ${CMAKE_DL_LIBS})
 # Fail at link time, not in a host, if any symbol is left undefined.
-target_link_options(pythonfmu-export PRIVATE -Wl,--no-undefined)
+# -z nodelete: dlclose leaves the library mapped. The interpreter it started is never finalized
+# (pythonfmu_native.py), so the code that started it stays too; glibc already keeps it because of
+# libstdc++'s STB_GNU_UNIQUE symbols (std::regex), and this does not depend on that.
+target_link_options(pythonfmu-export PRIVATE -Wl,--no-undefined -Wl,-z,nodelete)
 set_target_properties(pythonfmu-export PROPERTIES
   BUILD_RPATH "${Python3_LIBRARY_DIRS}"
   SKIP_BUILD_RPATH OFF)

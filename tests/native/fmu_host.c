@@ -1,11 +1,21 @@
-/* A minimal FMI 2.0 co-simulation host in C: dlopen an FMU's binary, instantiate, step, read.
+/* A minimal FMI 2.0 co-simulation host in C: dlopen an FMU's binary, instantiate, step, read,
+ * free and dlclose, as a C or C++ master or a compliance checker does.
  *
- * usage: fmu_host LIB RESOURCE_URI GUID STEP N [set:VR=VALUE]... [get:VR]...
+ * usage: fmu_host LIB RESOURCE_URI GUID STEP N [ARG]...
  *
- * Sets each Real input VR=VALUE before every step, does N steps of STEP seconds from t = 0 and
- * prints "VR VALUE" for each requested Real output after the last one. Exits 2 if the library
- * does not load (dlerror() on stderr), 1 if an FMI call fails. Uses only the FMI 2.0 C API, no
- * Python: this is how a C or C++ master or a compliance checker loads an FMU.
+ *   set:VR=VALUE   a Real input, set before every step
+ *   str:VR=TEXT    a String parameter, set after fmi2Instantiate, before initialisation
+ *   get:VR         a Real output, printed as "VR VALUE" after the last step
+ *   repeat:K       the whole life cycle (dlopen .. dlclose) K times in this process
+ *   keep           no dlclose (the library stays loaded until the process exits)
+ *
+ * Does N steps of STEP seconds from t = 0, then fmi2Terminate, fmi2FreeInstance and dlclose.
+ * On stdout: the outputs, "terminated" once fmi2Terminate returned OK, "unloaded K" once the K-th
+ * dlclose returned; so a caller tells a crash during the run, in fmi2FreeInstance or dlclose, and
+ * at exit apart. Exits 2 if the library does not load (dlerror() on
+ * stderr), 1 if an FMI call fails or fmi2Instantiate returns NULL (after dlclose), 0 otherwise.
+ * FMI log messages go to stderr as "[instance status category] message". Uses only the FMI 2.0
+ * C API, no Python.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -27,15 +37,29 @@ typedef Component (*InstantiateFn)(const char *, int, const char *, const char *
                                    const Callbacks *, int, int);
 typedef int (*SetupFn)(Component, int, double, double, int, double);
 typedef int (*ModeFn)(Component);
-typedef int (*RealFn)(Component, const ValueRef *, size_t, double *);
+typedef int (*SetRealFn)(Component, const ValueRef *, size_t, const double *);
+typedef int (*GetRealFn)(Component, const ValueRef *, size_t, double *);
+typedef int (*StringFn)(Component, const ValueRef *, size_t, const char *const *);
 typedef int (*DoStepFn)(Component, double, double, int);
 typedef void (*FreeFn)(Component);
+
+#define MAX_ARGS 32
+
+typedef struct {
+    const char *lib, *uri, *guid;
+    double h;
+    long n;
+    ValueRef in_vr[MAX_ARGS], out_vr[MAX_ARGS], str_vr[MAX_ARGS];
+    double in_val[MAX_ARGS];
+    const char *str_val[MAX_ARGS];
+    size_t n_in, n_out, n_str;
+} Run;
 
 static void logger(void *env, const char *name, int status, const char *cat, const char *msg, ...) {
     va_list ap;
     (void)env;
     va_start(ap, msg);
-    fprintf(stderr, "[%s %d %s] ", name, status, cat);
+    fprintf(stderr, "[%s %d %s] ", name ? name : "?", status, cat ? cat : "");
     vfprintf(stderr, msg, ap);
     fputc('\n', stderr);
     va_end(ap);
@@ -59,51 +83,81 @@ static void *sym(void *lib, const char *name) {
         }                                                            \
     } while (0)
 
-int main(int argc, char **argv) {
-    if (argc < 6) {
-        fprintf(stderr, "usage: %s LIB RESOURCE_URI GUID STEP N [set:VR=V]... [get:VR]...\n", argv[0]);
-        return 2;
-    }
-    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
-        return 2;
-    }
-    double h = atof(argv[4]);
-    long n = atol(argv[5]);
-    ValueRef in_vr[32], out_vr[32];
-    double in_val[32], out_val[32];
-    size_t n_in = 0, n_out = 0;
-    for (int i = 6; i < argc && n_in < 32 && n_out < 32; i++) {
-        if (strncmp(argv[i], "set:", 4) == 0) {
-            char *eq = strchr(argv[i], '=');
-            if (!eq) return 2;
-            in_vr[n_in] = (ValueRef)atol(argv[i] + 4);
-            in_val[n_in++] = atof(eq + 1);
-        } else if (strncmp(argv[i], "get:", 4) == 0) {
-            out_vr[n_out++] = (ValueRef)atol(argv[i] + 4);
-        }
-    }
+/* Instantiate .. free on an opened library; 0 or 1 as main's exit status. */
+static int simulate(void *lib, const Run *r) {
     Callbacks cb = {logger, calloc, free, NULL, NULL};
-    Component c = ((InstantiateFn)sym(lib, "fmi2Instantiate"))("host", 1, argv[3], argv[2], &cb, 0, 1);
+    Component c = ((InstantiateFn)sym(lib, "fmi2Instantiate"))("host", 1, r->guid, r->uri, &cb, 0, 1);
     if (!c) {
         fprintf(stderr, "fmi2Instantiate returned NULL\n");
         return 1;
     }
-    RealFn set_real = (RealFn)sym(lib, "fmi2SetReal");
-    RealFn get_real = (RealFn)sym(lib, "fmi2GetReal");
+    SetRealFn set_real = (SetRealFn)sym(lib, "fmi2SetReal");
+    GetRealFn get_real = (GetRealFn)sym(lib, "fmi2GetReal");
     DoStepFn do_step = (DoStepFn)sym(lib, "fmi2DoStep");
-    CHECK(((SetupFn)sym(lib, "fmi2SetupExperiment"))(c, 0, 0.0, 0.0, 1, h * n), "fmi2SetupExperiment");
+    double out_val[MAX_ARGS];
+    if (r->n_str) CHECK(((StringFn)sym(lib, "fmi2SetString"))(c, r->str_vr, r->n_str, r->str_val),
+                        "fmi2SetString");
+    CHECK(((SetupFn)sym(lib, "fmi2SetupExperiment"))(c, 0, 0.0, 0.0, 1, r->h * r->n),
+          "fmi2SetupExperiment");
     CHECK(((ModeFn)sym(lib, "fmi2EnterInitializationMode"))(c), "fmi2EnterInitializationMode");
     CHECK(((ModeFn)sym(lib, "fmi2ExitInitializationMode"))(c), "fmi2ExitInitializationMode");
-    for (long k = 0; k < n; k++) {
-        if (n_in) CHECK(set_real(c, in_vr, n_in, in_val), "fmi2SetReal");
-        CHECK(do_step(c, k * h, h, 1), "fmi2DoStep");
+    for (long k = 0; k < r->n; k++) {
+        if (r->n_in) CHECK(set_real(c, r->in_vr, r->n_in, r->in_val), "fmi2SetReal");
+        CHECK(do_step(c, k * r->h, r->h, 1), "fmi2DoStep");
     }
-    if (n_out) CHECK(get_real(c, out_vr, n_out, out_val), "fmi2GetReal");
-    for (size_t i = 0; i < n_out; i++) printf("%u %.17g\n", out_vr[i], out_val[i]);
+    if (r->n_out) CHECK(get_real(c, r->out_vr, r->n_out, out_val), "fmi2GetReal");
+    for (size_t i = 0; i < r->n_out; i++) printf("%u %.17g\n", r->out_vr[i], out_val[i]);
     CHECK(((ModeFn)sym(lib, "fmi2Terminate"))(c), "fmi2Terminate");
+    printf("terminated\n");
+    fflush(stdout);
     ((FreeFn)sym(lib, "fmi2FreeInstance"))(c);
-    /* No dlclose: an embedded Python interpreter is not meant to be unloaded. */
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 6) {
+        fprintf(stderr, "usage: %s LIB RESOURCE_URI GUID STEP N [set:VR=V|str:VR=S|get:VR|repeat:K|keep]...\n",
+                argv[0]);
+        return 2;
+    }
+    Run r = {argv[1], argv[2], argv[3], atof(argv[4]), atol(argv[5]), {0}, {0}, {0}, {0}, {0}, 0, 0, 0};
+    long repeat = 1;
+    int keep = 0;
+    for (int i = 6; i < argc; i++) {
+        char *eq = strchr(argv[i], '=');
+        if (strncmp(argv[i], "set:", 4) == 0 && eq && r.n_in < MAX_ARGS) {
+            r.in_vr[r.n_in] = (ValueRef)atol(argv[i] + 4);
+            r.in_val[r.n_in++] = atof(eq + 1);
+        } else if (strncmp(argv[i], "str:", 4) == 0 && eq && r.n_str < MAX_ARGS) {
+            r.str_vr[r.n_str] = (ValueRef)atol(argv[i] + 4);
+            r.str_val[r.n_str++] = eq + 1;
+        } else if (strncmp(argv[i], "get:", 4) == 0 && r.n_out < MAX_ARGS) {
+            r.out_vr[r.n_out++] = (ValueRef)atol(argv[i] + 4);
+        } else if (strncmp(argv[i], "repeat:", 7) == 0) {
+            repeat = atol(argv[i] + 7);
+        } else if (strcmp(argv[i], "keep") == 0) {
+            keep = 1;
+        } else {
+            fprintf(stderr, "bad argument: %s\n", argv[i]);
+            return 2;
+        }
+    }
+    for (long k = 1; k <= repeat; k++) {
+        void *lib = dlopen(r.lib, RTLD_NOW | RTLD_LOCAL);
+        if (!lib) {
+            fprintf(stderr, "dlopen: %s\n", dlerror());
+            return 2;
+        }
+        int status = simulate(lib, &r);
+        fflush(stdout);
+        if (keep) return status;
+        if (dlclose(lib) != 0) {
+            fprintf(stderr, "dlclose: %s\n", dlerror());
+            return 1;
+        }
+        printf("unloaded %ld\n", k);
+        fflush(stdout);
+        if (status) return status;
+    }
     return 0;
 }
