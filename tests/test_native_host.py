@@ -255,15 +255,23 @@ def our_fmus(fmu_dir: Path, work: Path) -> list[Path]:
     ]
 
 
+@pytest.mark.parametrize(
+    "runs",
+    [
+        pytest.param(2, id="quick"),
+        # the acceptance of issue 14: 20 processes per FMU (about 2.5 min on 2 cores)
+        pytest.param(UNLOAD_RUNS, id="acceptance", marks=pytest.mark.slow),
+    ],
+)
 def test_every_fmu_unloads_without_a_crash(
-    host: Path, fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    host: Path, fmu_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], runs: int
 ):
-    """The acceptance of issue 14: 20 processes per FMU, 0 crashes, 0 failed runs."""
-    tallies = count_unload_crashes(host, our_fmus(fmu_dir, tmp_path), tmp_path)
+    """Each FMU ``runs`` times, a new process each: 0 crashes, 0 failed runs."""
+    tallies = count_unload_crashes(host, our_fmus(fmu_dir, tmp_path), tmp_path, runs)
     table = crash_table(tallies)
     with capsys.disabled():
         print("\n" + table)
-    assert all(t.runs == UNLOAD_RUNS for t in tallies)
+    assert all(t.runs == runs for t in tallies)
     bad = [t for t in tallies if t.ok != t.runs]
     assert not bad, table + "\n" + "\n".join(f"{t.name}: {t.first_error}" for t in bad)
 
