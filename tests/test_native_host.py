@@ -338,6 +338,45 @@ def test_without_a_package_instantiate_fails_cleanly(
         assert proc.stdout.strip() == "unloaded 1", proc.stdout
 
 
+# A Python host (as libcosimpy and ecospy are): the FMU finds this interpreter running and uses it.
+_CTYPES_HOST = """
+import ctypes, sys
+lib = ctypes.CDLL(sys.argv[1])
+LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                          ctypes.c_char_p)
+@LOGGER
+def log(env, name, status, category, message):
+    print("log", status, message.decode())
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOGGER), ("allocate", ctypes.c_void_p), ("free", ctypes.c_void_p),
+                ("step_finished", ctypes.c_void_p), ("env", ctypes.c_void_p)]
+callbacks = Callbacks(log, None, None, None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
+c = lib.fmi2Instantiate(b"py", 1, sys.argv[3].encode(), sys.argv[2].encode(),
+                        ctypes.byref(callbacks), 0, 0)
+print("instance", c)
+"""
+
+
+def test_a_python_host_without_numpy_gets_null(fmu_dir: Path, tmp_path: Path):
+    """A venv of this Python with nothing installed, loading the FMU through ctypes (no debug
+    logging asked for): NULL, the message, a normal exit."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    script = tmp_path / "host.py"
+    script.write_text(_CTYPES_HOST)
+    u = unpack(fmu_dir / "RoadLoad.fmu", tmp_path / "RoadLoad")
+    env = host_env()
+    del env["PYTHONPATH"]
+    proc = subprocess.run([str(venv / "bin" / "python"), str(script), str(u.lib), u.uri, u.guid],
+                          capture_output=True, text=True, env=env, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "instance None" in proc.stdout, proc.stdout
+    assert "log 4 " in proc.stdout and "numpy is not importable" in proc.stdout, proc.stdout
+
+
 def test_without_python_can_the_bridge_names_it(host: Path, fmu_dir: Path, tmp_path: Path):
     front = _hiding(tmp_path / "front", "can")
     env = host_env(PYTHONPATH=f"{front}:{sysconfig.get_paths()['purelib']}")
