@@ -11,7 +11,8 @@ setup(
         Extension(
             "orchestrator.cosim._stepper",
             ["src/orchestrator/cosim/_stepper.c"],
-            extra_compile_args=["-O2"],
+            # no fused multiply-add: a connection's scale * value + offset rounds as Python's
+            extra_compile_args=["-O2", "-ffp-contract=off"],
             optional=True,
         )
     ]

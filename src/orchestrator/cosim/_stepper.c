@@ -42,6 +42,17 @@ typedef struct {
     long long get_n[N_KINDS];
     long long get_offset[N_KINDS];      /* where the outputs go in the shared buffer */
     double call_seconds;                /* time inside FMI calls, when profiling */
+    /* Issue 14 (conversions on connections; added at the end, mirrored by stepper.py _Unit).
+       Planned in cosim/system.py; NULL for a unit with nothing to convert, whose loop is the
+       plain copy it always was. in_*: per Real input slot j, the value set is
+       in_scale[j] * real[src[j]] + in_offset[j] (unit conversion, the connection's factor and
+       offset, a contract port's conversion, composed). out_*: per Real output j of a contract
+       port in other units, real[off + j] = out_scale[j] * real[off + j] + out_offset[j] right
+       after fmi2GetReal, so that the buffer holds the contract's units. */
+    const double *in_scale;
+    const double *in_offset;
+    const double *out_scale;
+    const double *out_offset;
 } unit_t;
 
 typedef struct {
@@ -100,8 +111,14 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                 const long long *src = u->set_src[k];
                 if (k == K_REAL) {
                     double *buf = (double *)u->set_buf[k];
-                    for (long long j = 0; j < cnt; j++)
-                        buf[j] = real[src[j]];
+                    if (u->in_scale == NULL) {
+                        for (long long j = 0; j < cnt; j++)
+                            buf[j] = real[src[j]];
+                    } else { /* a product and a sum, each rounded (no fma: -ffp-contract=off) */
+                        const double *a = u->in_scale, *b = u->in_offset;
+                        for (long long j = 0; j < cnt; j++)
+                            buf[j] = a[j] * real[src[j]] + b[j];
+                    }
                 } else {
                     int *buf = (int *)u->set_buf[k];
                     for (long long j = 0; j < cnt; j++)
@@ -138,6 +155,11 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                 st = u->get_fn[k](u->component, u->get_vr[k], (size_t)cnt, dst);
                 if (st > FMI2_WARNING)
                     FAIL(i, CALL_GET + k, st);
+                if (k == K_REAL && u->out_scale != NULL) {
+                    double *y = (double *)dst;
+                    for (long long j = 0; j < cnt; j++)
+                        y[j] = u->out_scale[j] * y[j] + u->out_offset[j];
+                }
             }
             if (s->profile)
                 u->call_seconds += now() - t_call;

@@ -21,6 +21,7 @@ from orchestrator.cosim.hooks import StepHook
 from orchestrator.cosim.system import Plan
 from orchestrator.errors import RunFault
 from orchestrator.fmi.unit import FmuLog
+from orchestrator.scenario.conversion import IDENTITY, Linear
 from orchestrator.scenario.model import Scenario
 
 __all__ = ["LimitGuard"]
@@ -29,11 +30,21 @@ logger = logging.getLogger(__name__)
 
 
 class _Clamp:
-    __slots__ = ("name", "signal", "source", "unit", "pos", "max", "count", "first", "peak", "on")
+    """One limited input. ``lo``, ``hi``: ±max in the FMU's unit, which its gathered value is in
+    (a contract port in other units converts; ``port`` takes a value there back to the
+    scenario's unit for the log)."""
 
-    def __init__(self, name: str, signal: str, source: str, unit: str, pos: int, mx: float):
+    __slots__ = (
+        "name", "signal", "source", "unit", "pos", "max", "lo", "hi", "port", "count", "first",
+        "peak", "on",
+    )  # fmt: skip
+
+    def __init__(
+        self, name: str, signal: str, source: str, unit: str, pos: int, mx: float, port: Linear
+    ):
         self.name, self.signal, self.source, self.unit = name, signal, source, unit
-        self.pos, self.max = pos, mx
+        self.pos, self.max, self.port = pos, mx, port
+        self.lo, self.hi = sorted((port(-mx), port(mx)))
         self.count = 0
         self.first: float | None = None
         self.peak = 0.0
@@ -60,10 +71,11 @@ class LimitGuard(StepHook):
                     continue
                 i = layout_of[sig.unit]
                 lay = plan.layouts[i]
-                vr = lay.unit.variables[sig.var].valueReference
-                pos = int(np.flatnonzero(lay.real_in_vr == vr)[0])
-                unit = getattr(lay.unit.variables[sig.var], "unit", None) or ""
-                self.unit_clamps[i].append(_Clamp(name, s, feeder[s], unit, pos, spec.max))
+                var = plan.variable(s)
+                pos = int(np.flatnonzero(lay.real_in_vr == var.valueReference)[0])
+                unit = getattr(var, "unit", None) or ""
+                port = lay.ports.to_fmu.get(sig.var, IDENTITY) if lay.ports else IDENTITY
+                self.unit_clamps[i].append(_Clamp(name, s, feeder[s], unit, pos, spec.max, port))
         self.faults: list[tuple[str, str, int]] = [
             (str(f), f.unit, plan.int_index[str(f)]) for f in scenario.limits.faults
         ]
@@ -77,13 +89,14 @@ class LimitGuard(StepHook):
         buf = real_inputs
         for c in self.clamps_t[unit]:
             v = float(buf[c.pos])
-            if -c.max <= v <= c.max:
+            if c.lo <= v <= c.hi:
                 c.on = False
                 continue
-            buf[c.pos] = c.max if v > c.max else -c.max  # NaN too: never send it
+            buf[c.pos] = c.hi if v > c.hi else c.lo  # NaN too: never send it
             c.count += 1
-            if abs(v) > c.peak or v != v:
-                c.peak = abs(v)
+            shown = v if c.port.is_identity else (v - c.port.offset) / c.port.factor
+            if abs(shown) > c.peak or v != v:
+                c.peak = abs(shown)
             if c.first is None:
                 c.first = t
             if not c.on:
@@ -91,9 +104,9 @@ class LimitGuard(StepHook):
                     "limit: %s -> %s = %.6g %s clamped to %.6g (%s limit %g) at t = %.3f s",
                     c.source,
                     c.signal,
-                    v,
+                    shown,
                     c.unit,
-                    buf[c.pos],
+                    c.max if shown > 0 else -c.max,
                     c.name,
                     c.max,
                     t,

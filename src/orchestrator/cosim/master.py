@@ -145,6 +145,10 @@ class Master:
                         raise RunFault(
                             u.name, call, self.t0, status_name(status), self.log.of(u.name)
                         )
+            if lay.real_out_scale is not None and lay.real_out_offset is not None:
+                y = self.real[lay.real_out]  # contract ports in their units, as the steps do
+                np.multiply(y, lay.real_out_scale, out=y)
+                np.add(y, lay.real_out_offset, out=y)
         row = np.empty(len(self.plan.columns))
         row[: self.n_real] = self.real
         row[self.n_real :] = self.ints

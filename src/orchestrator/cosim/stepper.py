@@ -11,6 +11,11 @@ Units with ``step_multiple`` k are stepped every k-th step over ``k h`` (libcosi
 multiples); between their steps their outputs hold. An ``fmi2Set*`` whose values are bit for bit
 those of the unit's previous set is skipped: an FMU keeps an input until it is set again, and a
 bench at a standstill re-sends the same pedal and speed values for minutes.
+
+A unit whose plan has Real input conversions (``real_in_scale``: unit conversion, a connection's
+factor and offset) gathers ``scale * source + offset``, a product and a sum each rounded to
+double, in C as in Python; one whose contract ports convert outputs scales them the same way
+right after ``fmi2GetReal``. Every other unit's loop is the plain copy.
 """
 
 from __future__ import annotations
@@ -74,6 +79,12 @@ class _Unit(Structure):
         ("get_n", _K3),
         ("get_offset", _K3),
         ("call_seconds", c_double),
+        # Issue 14, conversions on connections (at the end, as in _stepper.c): NULL or per Real
+        # input slot scale and offset, per Real output scale and offset (system.py plans them).
+        ("in_scale", c_void_p),
+        ("in_offset", c_void_p),
+        ("out_scale", c_void_p),
+        ("out_offset", c_void_p),
     ]
 
 
@@ -144,6 +155,14 @@ class _UnitIO:
     in_vr: list[np.ndarray]
     out_vr: list[np.ndarray]
     out_offset: list[int]
+    in_scale: np.ndarray | None = None  # Real inputs: value = scale * source + offset
+    in_shift: np.ndarray | None = None
+    out_scale: np.ndarray | None = None  # Real outputs: value = scale * FMU's + offset
+    out_shift: np.ndarray | None = None
+
+
+def _f64(a: np.ndarray | None) -> np.ndarray | None:
+    return None if a is None else np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
@@ -161,7 +180,19 @@ def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
     out_vr = [lay.real_out_vr, lay.int_out_vr, lay.bool_out_vr]
     out_offset = [lay.real_out.start, lay.int_out.start, lay.bool_out.start]
     return _UnitIO(
-        lay.unit.name, lay, step_every, in_bufs, in_last, in_src, in_vr, out_vr, out_offset
+        lay.unit.name,
+        lay,
+        step_every,
+        in_bufs,
+        in_last,
+        in_src,
+        in_vr,
+        out_vr,
+        out_offset,
+        _f64(lay.real_in_scale),
+        _f64(lay.real_in_offset),
+        _f64(lay.real_out_scale),
+        _f64(lay.real_out_offset),
     )
 
 
@@ -227,6 +258,10 @@ class CStepper(Stepper):
                 cu.get_vr[k] = address(io.out_vr[k]) if len(io.out_vr[k]) else None
                 cu.get_n[k] = len(io.out_vr[k])
                 cu.get_offset[k] = io.out_offset[k]
+            if io.in_scale is not None and io.in_shift is not None and len(io.in_scale):
+                cu.in_scale, cu.in_offset = address(io.in_scale), address(io.in_shift)
+            if io.out_scale is not None and io.out_shift is not None and len(io.out_scale):
+                cu.out_scale, cu.out_offset = address(io.out_scale), address(io.out_shift)
         self._units = units  # the C side holds only pointers: keep everything alive here
         s = _System()
         s.n_units = len(self.io)
@@ -271,7 +306,9 @@ class PythonStepper(Stepper):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._prepared = []
-        real_mv = _view(self.real)
+        real_mv = self._real_mv = _view(self.real)
+        # per unit: its Real inputs (the first set, when it has any) are scaled
+        self._scaled_in = [io.in_scale is not None and len(io.in_vr[0]) > 0 for io in self.io]
         int_mv = _view(self.ints) if len(self.ints) else None
         for io in self.io:
             u = io.layout.unit
@@ -280,7 +317,12 @@ class PythonStepper(Stepper):
             pre = []
             for k in range(N_KINDS):
                 if len(io.in_vr[k]):
-                    pairs = [(j, int(s)) for j, s in enumerate(io.in_src[k])]
+                    pairs: list[tuple[Any, ...]] = [(j, int(s)) for j, s in enumerate(io.in_src[k])]
+                    if k == 0 and io.in_scale is not None and io.in_shift is not None:
+                        pairs = [
+                            (j, s, float(a), float(b))
+                            for (j, s), a, b in zip(pairs, io.in_scale, io.in_shift)
+                        ]
                     src_mv = real_mv if k == 0 else int_mv
                     pre.append(
                         [
@@ -301,6 +343,13 @@ class PythonStepper(Stepper):
             for k in range(N_KINDS):
                 if len(io.out_vr[k]):
                     base = self.real if k == 0 else self.ints
+                    scaled = None
+                    if k == 0 and io.out_scale is not None and io.out_shift is not None:
+                        o = io.out_offset[0]
+                        scaled = [
+                            (o + j, float(a), float(b))
+                            for j, (a, b) in enumerate(zip(io.out_scale, io.out_shift))
+                        ]
                     post.append(
                         (
                             getters[k],
@@ -308,6 +357,7 @@ class PythonStepper(Stepper):
                             len(io.out_vr[k]),
                             address(base, io.out_offset[k]),
                             CALLS[4 + k],
+                            scaled,
                         )
                     )
             self._prepared.append(
@@ -328,6 +378,8 @@ class PythonStepper(Stepper):
         n_real = len(real)
         has_ints = len(ints) > 0
         stop = _view(self.stop)  # a memoryview's item is a plain int: nothing allocated
+        real_mv = self._real_mv
+        scaled_in = self._scaled_in
         ended: str | None = None
         for r in range(steps):
             n = first_step + r
@@ -339,8 +391,12 @@ class PythonStepper(Stepper):
                 if every > 1 and n % every:
                     continue
                 for i, (fn, vr, cnt, buf, call, new, last, dst, src, pairs) in enumerate(pre):
-                    for j, s in pairs:
-                        dst[j] = src[s]
+                    if i == 0 and scaled_in[ui]:
+                        for j, s, a, b in pairs:
+                            dst[j] = a * src[s] + b
+                    else:
+                        for j, s in pairs:
+                            dst[j] = src[s]
                     if clamp is not None and i == 0 and call == "fmi2SetReal":
                         clamp(ui, self.io[ui].in_bufs[0], t)
                     if primed[i] and new == last:
@@ -355,10 +411,13 @@ class PythonStepper(Stepper):
                     if st != fmi2Discard or not unit.wants_to_terminate():
                         return BlockResult(r, Failure(name, "fmi2DoStep", st))
                     ended = ended or name  # finish this step for everyone, then stop
-                for fn, vr, cnt, buf, call in post:
+                for fn, vr, cnt, buf, call, scaled in post:
                     st = fn(comp, vr, cnt, buf)
                     if st > fmi2Warning:
                         return BlockResult(r, Failure(name, call, st))
+                    if scaled is not None:
+                        for j, a, b in scaled:
+                            real_mv[j] = a * real_mv[j] + b  # type: ignore[call-overload]
             block[row, :n_real] = real
             if has_ints:
                 block[row, n_real:] = ints

@@ -11,6 +11,14 @@ All numeric outputs of all units live in two flat buffers, one float64 (Real) an
 (Integer and Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are
 a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are
 gathered from those buffers by index.
+
+Names are the scenario's (scenario/ports.py: a unit in a contract slot is seen through its
+contract). What a Real connection does to a value — unit conversion, its own factor and offset,
+a contract port's conversion — is one ``scale * value + offset`` per input slot, planned here
+(``real_in_scale``, ``real_in_offset``); a contract port's output conversion is one per output
+slot (``real_out_scale``, ``real_out_offset``), applied right after ``fmi2GetReal``. A unit
+with nothing to convert has ``None`` there, and the stepper copies its values exactly as it did
+before conversions existed.
 """
 
 from __future__ import annotations
@@ -18,9 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from fmpy.model_description import ModelVariable
 
 from orchestrator.fmi.unit import Unit
+from orchestrator.scenario.conversion import Linear
 from orchestrator.scenario.model import Connection, Scenario
+from orchestrator.scenario.ports import Ports, connection_map, ports_of
 
 __all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
 
@@ -98,6 +109,11 @@ class UnitLayout:
     int_in_src: np.ndarray  # indices into the int buffer
     bool_in_vr: np.ndarray
     bool_in_src: np.ndarray
+    ports: Ports | None = None  # the unit's variables by the scenario's names
+    real_in_scale: np.ndarray | None = None  # per Real input: value = scale * source + offset
+    real_in_offset: np.ndarray | None = None
+    real_out_scale: np.ndarray | None = None  # per Real output: value = scale * FMU's + offset
+    real_out_offset: np.ndarray | None = None
 
 
 def stepping(scenario: Scenario) -> tuple[list[str], list[Connection]]:
@@ -124,6 +140,16 @@ class Plan:
     def columns(self) -> list[str]:
         return self.real_names + self.int_names
 
+    def layout(self, unit: str) -> UnitLayout:
+        return next(lay for lay in self.layouts if lay.unit.name == unit)
+
+    def variable(self, signal: str) -> ModelVariable:
+        """The variable a scenario's ``unit.name`` names (a contract port: the contract's name
+        and unit)."""
+        unit, _, name = signal.partition(".")
+        lay = self.layout(unit)
+        return lay.ports.variables[name] if lay.ports else lay.unit.variables[name]
+
     def column(self, signal: str) -> int:
         if signal in self.real_index:
             return self.real_index[signal]
@@ -138,22 +164,36 @@ def _i64(values: list[int]) -> np.ndarray:
     return np.array(values, dtype=np.intp)
 
 
+def _maps(maps: list[Linear]) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Scale and offset arrays, or (None, None) when every map is the identity.
+
+    A zero offset is stored as -0.0: ``x + -0.0`` is ``x`` for every double, signed zeros
+    included (``+0.0`` would turn a product of -0.0 into +0.0), so ``scale * x + offset`` is
+    exactly the rounded product ``scale * x``, and 1.0 and -0.0 leave a value as it was."""
+    if all(m.is_identity for m in maps):
+        return None, None
+    return (
+        np.array([m.factor for m in maps], dtype=np.float64),
+        np.array([m.offset if m.offset != 0.0 else -0.0 for m in maps], dtype=np.float64),
+    )
+
+
 def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     """Lay out buffers for checked scenario and units (check.py guarantees names are valid)."""
     order, delayed = stepping(scenario)
+    ports = {name: ports_of(scenario.fmus.get(name), u.md) for name, u in units.items()}
 
     real_names: list[str] = []
     int_names: list[str] = []
     outs: dict[str, tuple[list[int], slice, list[int], slice, list[int], slice]] = {}
+    out_maps: dict[str, list[Linear]] = {}
     for name in order:
-        u = units[name]
-        reals = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        variables = ports[name].variables.values()
+        reals = [v for v in variables if v.causality == "output" and v.type == "Real"]
         ints = [
-            v
-            for v in u.md.modelVariables
-            if v.causality == "output" and v.type in ("Integer", "Enumeration")
+            v for v in variables if v.causality == "output" and v.type in ("Integer", "Enumeration")
         ]
-        bools = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+        bools = [v for v in variables if v.causality == "output" and v.type == "Boolean"]
         r0 = len(real_names)
         real_names += [f"{name}.{v.name}" for v in reals]
         i0 = len(int_names)
@@ -168,6 +208,7 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
             [v.valueReference for v in bools],
             slice(b0, len(int_names)),
         )
+        out_maps[name] = [ports[name].from_fmu.get(v.name, Linear()) for v in reals]
     real_index = {n: i for i, n in enumerate(real_names)}
     int_index = {n: i for i, n in enumerate(int_names)}
 
@@ -175,15 +216,22 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     for name in order:
         u = units[name]
         inputs: dict[str, list[tuple[int, int]]] = {"Real": [], "Integer": [], "Boolean": []}
+        in_maps: list[Linear] = []
         for c in scenario.connections:
             if c.dst.unit != name:
                 continue
-            var = u.variables[c.dst.var]
+            var = ports[name].variables[c.dst.var]
             kind = "Integer" if var.type == "Enumeration" else var.type
             src = str(c.src)
             idx = real_index[src] if kind == "Real" else int_index[src]
             inputs[kind].append((var.valueReference, idx))
+            if kind == "Real":
+                m = connection_map(c, ports[c.src.unit], ports[name])
+                assert isinstance(m, Linear), m  # check.py refuses units that do not convert
+                in_maps.append(m)
         rvr, rsl, ivr, isl, bvr, bsl = outs[name]
+        in_scale, in_offset = _maps(in_maps)
+        out_scale, out_offset = _maps(out_maps[name])
         layouts.append(
             UnitLayout(
                 unit=u,
@@ -199,6 +247,11 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
                 int_in_src=_i64([i for _, i in inputs["Integer"]]),
                 bool_in_vr=_u32([vr for vr, _ in inputs["Boolean"]]),
                 bool_in_src=_i64([i for _, i in inputs["Boolean"]]),
+                ports=ports[name],
+                real_in_scale=in_scale,
+                real_in_offset=in_offset,
+                real_out_scale=out_scale,
+                real_out_offset=out_offset,
             )
         )
     return Plan(order, layouts, real_names, int_names, real_index, int_index, delayed)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from fmpy.model_description import ModelDescription, ModelVariable
+from fmpy.model_description import ModelDescription
 
 from orchestrator.cosim.system import Plan
 from orchestrator.fmi.unit import Unit, unit_of
@@ -70,15 +70,10 @@ def metric_signals(spec: MetricsSpec) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _variable(units: dict[str, Unit], signal: str) -> ModelVariable:
-    sig = Signal.parse(signal)
-    return units[sig.unit].variables[sig.var]
-
-
-def _channels(names: list[str], plan: Plan, units: dict[str, Unit]) -> list[MdfChannel]:
+def _channels(names: list[str], plan: Plan) -> list[MdfChannel]:
     out = []
     for n in names:
-        var = _variable(units, n)
+        var = plan.variable(n)  # by the scenario's name (a contract port: the contract's unit)
         out.append(
             MdfChannel(n, plan.column(n), unit_of(var) or "", var.description or "", var.type)
         )
@@ -160,7 +155,7 @@ def open_recorders(
     if "mf4" in scenario.record.formats:
         groups = [
             MdfGroup(
-                "recorded", f"every {scenario.record.interval} s", _channels(cols, plan, units), k
+                "recorded", f"every {scenario.record.interval} s", _channels(cols, plan), k
             )
         ]
         needed = metric_signals(scenario.metrics)
@@ -169,7 +164,7 @@ def open_recorders(
                 MdfGroup(
                     "metrics",
                     f"the metric signals at every step of {scenario.step} s",
-                    _channels(needed, plan, units),
+                    _channels(needed, plan),
                     1,
                 )
             )
@@ -184,7 +179,7 @@ def open_recorders(
             )
         )
     if "csv" in scenario.record.formats:
-        variables = [_variable(units, c) for c in cols]
+        variables = [plan.variable(c) for c in cols]
         col_units = [unit_of(v) for v in variables]
         types = [v.type for v in variables]
         recorders.append(

@@ -31,6 +31,7 @@ from orchestrator.results.recorders import Recorder, open_recorders, unrecorded_
 from orchestrator.run.summary import CycleInfo, ResultFiles, RunEnd, RunSummary, Timing
 from orchestrator.scenario.check import check_scenario, load_descriptions, stop_time_of
 from orchestrator.scenario.model import Scenario, load_scenario_partial, sort_problems
+from orchestrator.scenario.ports import ports_of
 
 __all__ = [
     "run_scenario",
@@ -291,9 +292,10 @@ class _Run:
         for name in s.fmus:
             self.units[name] = Unit(name, s.fmu_path(name), prep.descriptions[name])
         for name, unit in self.units.items():
+            ports = ports_of(s.fmus[name], unit.md)  # start values may name contract ports
             unit.instantiate(self.log, s.start_time)
             unit.set_values(params[name])
-            unit.set_values(dict(s.fmus[name].start))
+            unit.set_values(ports.fmu_values(s.fmus[name].start))
             unit.initialize(s.start_time, prep.stop_time)
         self.plan = plan = plan_system(s, self.units)
         self.master = master = Master(

@@ -19,11 +19,11 @@ from orchestrator.fmi.unit import (
     load_description,
     missing_binary,
     unit_of,
-    variables_of,
 )
-from orchestrator.scenario.contract import check_contract, load_contract
+from orchestrator.scenario.contract import check_contract, check_map, load_contract
 from orchestrator.scenario.limits import check_limits
-from orchestrator.scenario.model import Scenario, Signal
+from orchestrator.scenario.model import Connection, ContractRef, Scenario, Signal
+from orchestrator.scenario.ports import Ports, connection_map, ports_of
 
 __all__ = ["check_scenario", "load_descriptions", "stop_time_of"]
 
@@ -190,7 +190,10 @@ class _Checker:
         self.s = scenario
         self.src = scenario.source
         self.md = descriptions
-        self.vars = {name: variables_of(md) for name, md in descriptions.items()}
+        self.ports: dict[str, Ports] = {
+            name: ports_of(scenario.fmus.get(name), md) for name, md in descriptions.items()
+        }
+        self.vars = {name: p.variables for name, p in self.ports.items()}
         self.problems: list[Problem] = []
 
     def add(self, key: tuple[Any, ...], message: str) -> None:
@@ -234,7 +237,14 @@ class _Checker:
         if variables is None:
             return None
         var = variables.get(name)
-        if var is None:
+        port = self.ports[unit].hidden(name) if var is None else None
+        if port is not None:
+            self.add(
+                key,
+                f"{label or unit} has no variable {name!r}: the FMU's {name!r} is the contract's "
+                f"{port!r}, and the scenario names it so",
+            )
+        elif var is None:
             near = ""
             if hint:
                 wanted = [n for n, v in variables.items() if causality in (None, v.causality)]
@@ -275,7 +285,7 @@ class _Checker:
             if b is not None and b.causality != "input":
                 self.add(key, f"{conn.dst} is {_a(b.causality)}, not an input")
             if a is not None and b is not None:
-                self._compatible(key, conn.src, a, conn.dst, b)
+                self._compatible(key, conn, a, b)
             dst = str(conn.dst)
             if dst in fed:
                 self.add(key, f"{dst} is already fed by connections[{fed[dst]}]")
@@ -285,14 +295,27 @@ class _Checker:
             self._inputs(fed)
 
     def _compatible(
-        self, key: tuple[Any, ...], sa: Signal, a: ModelVariable, sb: Signal, b: ModelVariable
+        self, key: tuple[Any, ...], conn: Connection, a: ModelVariable, b: ModelVariable
     ) -> None:
+        sa, sb = conn.src, conn.dst
         ta = "Integer" if a.type == "Enumeration" else a.type
         tb = "Integer" if b.type == "Enumeration" else b.type
         if ta != tb:
             self.add(key, f"type mismatch: {sa} is {a.type}, {sb} is {b.type}")
         elif ta == "String":
             self.add(key, "String connections are not supported")
+        elif ta != "Real" and (conn.transformed or conn.suppress_unit_conversion):
+            self.add(
+                key,
+                f"{sa} and {sb} are {a.type}: factor, offset and suppress_unit_conversion "
+                "apply to Real connections only",
+            )
+        elif ta == "Real":
+            why = connection_map(conn, self.ports[sa.unit], self.ports[sb.unit])
+            if isinstance(why, str):
+                ua, ub = unit_of(a), unit_of(b)
+                more = "" if why == "no definition" else f" ({why})"
+                self.add(key, f"unit mismatch: {sa} is in {ua}, {sb} in {ub}{more}")
         else:
             ua, ub = unit_of(a), unit_of(b)
             if ua and ub and ua != ub:
@@ -303,7 +326,7 @@ class _Checker:
         for name, spec in self.s.fmus.items():
             if name not in self.md or self.pruned(("fmus", name, "start")):
                 continue
-            for var in self.md[name].modelVariables:
+            for var in self.vars[name].values():
                 if var.causality != "input":
                     continue
                 signal = f"{name}.{var.name}"
@@ -392,16 +415,20 @@ def _a(word: str) -> str:
 
 
 def _contract_problems(
-    scenario: Scenario, unit: str, name: str, md: ModelDescription | None
+    scenario: Scenario, unit: str, ref: ContractRef, md: ModelDescription | None
 ) -> list[Problem]:
     key = ("fmus", unit, "contract")
     try:
-        contract = load_contract(name)
+        contract = load_contract(ref.name)
     except InputError as e:
         return [scenario.source.problem(key, str(e))]
     if md is None:
         return []  # the FMU did not load; that problem is reported already
-    return [
-        scenario.source.problem(key, f"{unit} ({md.modelName}) breaks the {name} contract: {msg}")
-        for msg in check_contract(contract, md)
+    src = scenario.source
+    head = f"{unit} ({md.modelName})"
+    mapping = check_map(contract, md, ref.map)
+    problems = [src.problem((*key, "map", k), f"{head}: {msg}") for k, msg in mapping]
+    return problems + [
+        src.problem(key, f"{head} breaks the {ref.name} contract: {msg}")
+        for msg in check_contract(contract, md, ref.map)
     ]

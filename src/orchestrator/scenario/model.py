@@ -12,7 +12,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import yaml
 from pydantic import (
@@ -37,6 +37,7 @@ __all__ = [
     "Scenario",
     "UnitSpec",
     "Connection",
+    "ContractRef",
     "Signal",
     "RealtimeSpec",
     "LimitSpec",
@@ -105,33 +106,102 @@ def _signal(value: Any) -> Signal:
 
 
 class Connection(BaseModel):
-    """``source -> destination``: an output of one unit feeds an input of another."""
+    """``source -> destination``: an output of one unit feeds an input of another.
 
-    model_config = ConfigDict(frozen=True)
+    In YAML either the string ``UNIT.OUTPUT -> UNIT.INPUT`` or a mapping ``{connect: UNIT.OUTPUT
+    -> UNIT.INPUT, factor: F, offset: O, suppress_unit_conversion: false}``: the destination gets
+    ``F * (source converted to the destination's unit) + O`` (SSP 1.0's LinearTransformation,
+    applied after the unit conversion, which ``suppress_unit_conversion`` turns off; Real
+    connections only: docs/scenarios.md)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
     src: Signal
     dst: Signal
+    factor: Number = 1.0
+    offset: Number = 0.0
+    suppress_unit_conversion: StrictBool = False
+
+    # The keys of the mapping form, for "did you mean" (src and dst are written as `connect`).
+    yaml_keys: ClassVar[tuple[str, ...]] = (
+        "connect",
+        "factor",
+        "offset",
+        "suppress_unit_conversion",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        if isinstance(v, (str, Connection)) or not isinstance(v, dict):
+            return _ends(v) if not isinstance(v, Connection) else v
+        if "src" in v or "dst" in v or "connect" not in v:
+            raise ValueError(
+                "expected a mapping with 'connect: UNIT.OUTPUT -> UNIT.INPUT' and optionally "
+                f"factor, offset, suppress_unit_conversion (got keys {', '.join(map(str, v))})"
+            )
+        rest = {k: x for k, x in v.items() if k != "connect"}
+        return {**_ends(v["connect"]), **rest}
 
     @classmethod
     def parse(cls, text: Any) -> Connection:
-        if not isinstance(text, str) or text.count("->") != 1:
-            raise ValueError(f"expected 'UNIT.OUTPUT -> UNIT.INPUT' (got {_shown(text)})")
-        left, right = text.split("->")
-        return cls(src=Signal.parse(left), dst=Signal.parse(right))
+        return cls.model_validate(text)
+
+    @property
+    def transformed(self) -> bool:
+        """A factor or an offset of its own (a linear transformation)."""
+        return self.factor != 1.0 or self.offset != 0.0
+
+    @property
+    def plain(self) -> bool:
+        """Nothing but ``source -> destination`` (the string form says it all)."""
+        return not self.transformed and not self.suppress_unit_conversion
 
     def __str__(self) -> str:
         return f"{self.src} -> {self.dst}"
 
     @model_serializer
-    def _dump(self) -> str:
-        return str(self)
+    def _dump(self) -> str | dict[str, Any]:
+        if self.plain:
+            return str(self)
+        out: dict[str, Any] = {"connect": str(self)}
+        if self.transformed:
+            out.update(factor=self.factor, offset=self.offset)
+        if self.suppress_unit_conversion:
+            out["suppress_unit_conversion"] = True
+        return out
 
 
-def _connection(v: Any) -> Connection:
-    return v if isinstance(v, Connection) else Connection.parse(v)
+def _ends(text: Any) -> dict[str, Signal]:
+    if not isinstance(text, str) or text.count("->") != 1:
+        raise ValueError(f"expected 'UNIT.OUTPUT -> UNIT.INPUT' (got {_shown(text)})")
+    left, right = text.split("->")
+    return {"src": Signal.parse(left), "dst": Signal.parse(right)}
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ContractRef(_Strict):
+    """``contract: NAME`` or ``contract: {name: NAME, map: {CONTRACT_NAME: FMU_NAME, ...}}``: the
+    contract a unit honours, and which of the FMU's variables stands for each contract variable
+    whose name it does not share (docs/contract.md)."""
+
+    name: StrictStr
+    map: dict[StrictStr, StrictStr] = Field(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _name_only(cls, v: Any) -> Any:
+        return {"name": v} if isinstance(v, str) else v
+
+    def fmu_name(self, contract_name: str) -> str:
+        """The FMU's variable that stands for the contract's ``contract_name``."""
+        return self.map.get(contract_name, contract_name)
+
+    @model_serializer
+    def _dump(self) -> str | dict[str, Any]:  # scenario.json reads as the YAML did
+        return {"name": self.name, "map": dict(self.map)} if self.map else self.name
 
 
 class UnitSpec(_Strict):
@@ -143,7 +213,7 @@ class UnitSpec(_Strict):
     step_multiple: StrictInt = Field(
         1, ge=1, description="step this unit every k-th step, over k steps"
     )
-    contract: str | None = Field(None, description="the contract the FMU must honour")
+    contract: ContractRef | None = Field(None, description="the contract the FMU must honour")
 
     @field_validator("fmu", mode="before")
     @classmethod
@@ -379,9 +449,7 @@ class Scenario(_Strict):
     start_time: Number = 0.0
     stop_time: Number | None = None
     fmus: dict[str, UnitSpec]
-    connections: list[Annotated[Connection, BeforeValidator(_connection)]] = Field(
-        default_factory=list
-    )
+    connections: list[Connection] = Field(default_factory=list)
     record: RecordSpec = Field(default_factory=RecordSpec)
     metrics: MetricsSpec = Field(default_factory=MetricsSpec)
     trace_check: TraceCheckSpec | None = Field(default_factory=TraceCheckSpec)
@@ -453,7 +521,9 @@ def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
             ann = fields[part].annotation
             current = _model_of(ann)
         # a dict value (unit name): the model stays the dict's value type
-    return list(getattr(current, "model_fields", {}).keys()) if current else []
+    if current is None:
+        return []
+    return list(getattr(current, "yaml_keys", None) or getattr(current, "model_fields", {}))
 
 
 def _model_of(ann: Any) -> Any:

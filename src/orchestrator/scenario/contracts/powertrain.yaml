@@ -6,6 +6,13 @@ description: >-
   A powertrain on the dyno shaft, driven by the pedals: FMI 2.0 co-simulation, fixed 1 ms steps.
 fmi_version: "2.0"
 interface: CoSimulation
+# The contract's units, defined as FMI defines units (SI base-unit exponents, factor, offset), so
+# that an FMU whose variables are in other units of the same dimension (%, rpm, kN.m) can be
+# converted to them (docs/contract.md).
+units:
+  "1": {}
+  rad/s: {rad: 1, s: -1}
+  N.m: {kg: 1, m: 2, s: -2}
 variables:
   - name: accel_pedal
     causality: input
