@@ -32,6 +32,40 @@ from benchphysics.params import param_info
 __all__ = ["BenchSlave"]
 
 _TYPE_ATTRS = ("unit", "min", "max")
+# The units our FMUs declare, defined as FMI defines units (SI base-unit exponents, factor,
+# offset) in their <UnitDefinitions>, so that a master converts between them and another FMU's
+# units of the same dimension (rpm and rad/s, kN.m and N.m). A unit not listed here is declared
+# without a <BaseUnit> (it has a name, and converts to nothing but itself).
+_TORQUE = {"kg": 1, "m": 2, "s": -2}
+_BASE_UNITS: dict[str, dict[str, float]] = {
+    "1": {},
+    "%": {"factor": 0.01},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "Hz": {"s": -1},
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "m2": {"m": 2},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "km/h": {"m": 1, "s": -1, "factor": 1 / 3.6},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "kg/m3": {"kg": 1, "m": -3},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.s2/m2": {"kg": 1, "m": -1},
+    "N.m": _TORQUE,
+    "kN.m": {**_TORQUE, "factor": 1000.0},
+    "J": _TORQUE,
+    "W": {"kg": 1, "m": 2, "s": -3},
+    "N.m/s": {"kg": 1, "m": 2, "s": -3},
+    "N.m/rad": {**_TORQUE, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "r/min": {"rad": 1, "s": -1, "factor": math.pi / 30},
+    "rpm": {"rad": 1, "s": -1, "factor": math.pi / 30},
+}
 # The calls whose exceptions reach the host with their traceback (pythonfmu itself reports only
 # the exception's repr, as fmi2Fatal).
 _REPORTED_CALLS = (
@@ -72,6 +106,11 @@ def _reports_traceback(method: Callable[..., Any]) -> Callable[..., Any]:
             return False
 
     return call
+
+
+def _attr(value: float) -> str:
+    """An exponent as an integer, a factor as the double's shortest repr."""
+    return str(value) if isinstance(value, int) else repr(float(value))
 
 
 def _with_type_attrs(var: Any, **attrs: Any) -> Any:
@@ -309,7 +348,10 @@ class BenchSlave(Fmi2Slave):
         if units:
             defs = Element("UnitDefinitions")
             for unit in sorted(units):
-                SubElement(defs, "Unit", name=unit)
+                elem = SubElement(defs, "Unit", name=unit)
+                base = _BASE_UNITS.get(unit)
+                if base is not None:
+                    SubElement(elem, "BaseUnit", {k: _attr(v) for k, v in base.items()})
             root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")

@@ -120,6 +120,19 @@ def fixture_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     }
 
 
+@pytest.fixture(scope="session")
+def unit_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The FMUs in other units of tests/fixtures/ (conversions, contract maps), built once."""
+    dest = tmp_path_factory.mktemp("unit_fmus")
+    return {
+        name: build_script(FIXTURES / script, name, dest, bench=True)
+        for name, script in (
+            ("UnitsEcho", "units_echo.py"),
+            ("SupplierPowertrain", "supplier_powertrain.py"),
+        )
+    }
+
+
 @pytest.fixture()
 def hil_scenario(tmp_path: Path, fmu_dir: Path) -> Path:
     """scenarios/nedc_hil.yaml copied next to a link to the FMUs in use."""

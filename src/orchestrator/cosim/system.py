@@ -181,7 +181,7 @@ def _maps(maps: list[Linear]) -> tuple[np.ndarray | None, np.ndarray | None]:
 def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     """Lay out buffers for checked scenario and units (check.py guarantees names are valid)."""
     order, delayed = stepping(scenario)
-    ports = {name: ports_of(scenario.fmus.get(name), u.md) for name, u in units.items()}
+    ports = {name: ports_of(scenario.fmus[name].contract, u.md) for name, u in units.items()}
 
     real_names: list[str] = []
     int_names: list[str] = []

@@ -11,7 +11,16 @@ An exported archive holds
   a path relative to the archive's root, which ``orchestrate`` resolves; another master needs
   to run from the extracted archive for that case);
 * the FMUs, and ``resources/dynobed-scenario.json``: what SSP has no place for (metrics,
-  recording, trace check), so that ``orchestrate X.ssp`` reproduces the run.
+  recording, trace check, each unit's ``contract:`` with its ``map:``), so that ``orchestrate
+  X.ssp`` reproduces the run.
+
+Units and transformations (docs/ssp.md): each Real connector names its FMU variable's unit, and
+the SSD's ``<ssd:Units>`` defines every such unit the FMU defines (base-unit exponents, factor,
+offset), so that an SSP master converts between units as SSP 1.0 says it does; a connection's own
+factor and offset are its ``<ssc:LinearTransformation>``, applied after that conversion, and
+``suppress_unit_conversion`` is ``suppressUnitConversion``. Everything in the SSD is in the FMUs'
+own names and units: a contract port's connections name the FMU's variable, and a transformation
+into a port whose unit the FMU converts is restated in the FMU's unit (ports.ssp_transformation).
 """
 
 from __future__ import annotations
@@ -25,9 +34,12 @@ from typing import Any
 from fmpy.model_description import ModelDescription
 
 from benchphysics.cycles import is_cycle_file
+from orchestrator.fmi.unit import unit_of
 from orchestrator.run.runner import Prepared
+from orchestrator.scenario.conversion import BASE_UNITS, UnitDef, definitions_of
 from orchestrator.scenario.model import Scenario
-from orchestrator.scenario.ssp import DYNOBED, EXTRAS, SSC, SSD, SSV, qname
+from orchestrator.scenario.ports import Ports, ports_of, ssp_transformation
+from orchestrator.scenario.ssp import CONTRACTS, DYNOBED, EXTRAS, SSC, SSD, SSV, qname
 
 __all__ = ["export_ssp"]
 
@@ -48,19 +60,38 @@ def _fmu_names(scenario: Scenario) -> dict[str, str]:
     return names
 
 
-def _connector(parent: ET.Element, name: str, kind: str, fmi_type: str) -> None:
-    c = ET.SubElement(parent, qname(SSD, "Connector"), name=name, kind=kind)
-    ET.SubElement(c, qname(SSC, "Enumeration" if fmi_type == "Enumeration" else fmi_type))
+def _connector(parent: ET.Element, v: Any, units: dict[str, UnitDef]) -> None:
+    c = ET.SubElement(parent, qname(SSD, "Connector"), name=v.name, kind=v.causality)
+    unit = unit_of(v) if v.type == "Real" else None
+    attrs = {"unit": unit} if unit is not None and unit in units else {}
+    ET.SubElement(c, qname(SSC, "Enumeration" if v.type == "Enumeration" else v.type), attrs)
 
 
-def _component(parent: ET.Element, unit: str, source: str, md: ModelDescription, fed: set) -> None:
+def _component(
+    parent: ET.Element, unit: str, source: str, md: ModelDescription, fed: set, units: dict
+) -> None:
     comp = ET.SubElement(parent, qname(SSD, "Component"), name=unit, type=FMU_TYPE, source=source)
     conns = ET.SubElement(comp, qname(SSD, "Connectors"))
     for v in md.modelVariables:
         if v.type == "String":
             continue
         if v.causality == "output" or (v.causality == "input" and v.name in fed):
-            _connector(conns, v.name, v.causality, v.type)
+            _connector(conns, v, units)
+
+
+def _units(parent: ET.Element, used: dict[str, UnitDef]) -> None:
+    """``<ssd:Units>``: the definitions the Real connectors' units refer to."""
+    if not used:
+        return
+    units = ET.SubElement(parent, qname(SSD, "Units"))
+    for name, d in used.items():
+        attrs = {b: str(e) for b, e in zip(BASE_UNITS, d.exponents) if e}
+        if d.factor != 1.0:
+            attrs["factor"] = repr(d.factor)
+        if d.offset != 0.0:
+            attrs["offset"] = repr(d.offset)
+        u = ET.SubElement(units, qname(SSC, "Unit"), name=name)
+        ET.SubElement(u, qname(SSC, "BaseUnit"), attrs)
 
 
 def _ssv_value(param: ET.Element, value: Any, fmi_type: str) -> None:
@@ -74,14 +105,15 @@ def _ssv_value(param: ET.Element, value: Any, fmi_type: str) -> None:
     ET.SubElement(param, tag, value=text)
 
 
-def _parameter_set(prep: Prepared, cycle_value: str | None) -> bytes:
+def _parameter_set(prep: Prepared, ports: dict[str, Ports], cycle_value: str | None) -> bytes:
     s = prep.scenario
     root = ET.Element(qname(SSV, "ParameterSet"), version="1.0", name="parameters")
     params = ET.SubElement(root, qname(SSV, "Parameters"))
     values: dict[str, Any] = {}
     for unit, spec in s.fmus.items():
         values.update({f"{unit}.{k}": v for k, v in spec.parameters.items()})
-        values.update({f"{unit}.{k}": v for k, v in spec.start.items()})
+        start = ports[unit].fmu_values(spec.start)  # the FMU's names and units
+        values.update({f"{unit}.{k}": v for k, v in start.items()})
     if cycle_value is not None:
         values[str(s.cycle_parameter)] = cycle_value
     for name, value in values.items():
@@ -91,26 +123,44 @@ def _parameter_set(prep: Prepared, cycle_value: str | None) -> bytes:
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
-def _ssd(prep: Prepared, fmus: dict[str, str]) -> bytes:
+def _ssd(prep: Prepared, ports: dict[str, Ports], fmus: dict[str, str]) -> bytes:
     s = prep.scenario
     root = ET.Element(qname(SSD, "SystemStructureDescription"), version="1.0", name=s.name)
     system = ET.SubElement(root, qname(SSD, "System"), name=s.name, description=s.description)
     bindings = ET.SubElement(system, qname(SSD, "ParameterBindings"))
     ET.SubElement(bindings, qname(SSD, "ParameterBinding"), source=PARAMETERS)
     elements = ET.SubElement(system, qname(SSD, "Elements"))
+    used: dict[str, UnitDef] = {}  # unit -> definition, for <ssd:Units>
     for unit in s.fmus:
-        fed = {c.dst.var for c in s.connections if c.dst.unit == unit}
-        _component(elements, unit, fmus[unit], prep.descriptions[unit], fed)
+        md = prep.descriptions[unit]
+        defs = definitions_of(md)
+        for v in md.modelVariables:
+            u = unit_of(v) if v.type == "Real" else None
+            if u is not None and u in defs:
+                used.setdefault(u, defs[u])
+        fed = {fmu_name(ports[unit], c.dst.var) for c in s.connections if c.dst.unit == unit}
+        _component(elements, unit, fmus[unit], md, fed, used)
     conns = ET.SubElement(system, qname(SSD, "Connections"))
     for c in s.connections:
-        ET.SubElement(
-            conns,
-            qname(SSD, "Connection"),
-            startElement=c.src.unit,
-            startConnector=c.src.var,
-            endElement=c.dst.unit,
-            endConnector=c.dst.var,
-        )
+        src, dst = ports[c.src.unit], ports[c.dst.unit]
+        attrs = {
+            "startElement": c.src.unit,
+            "startConnector": fmu_name(src, c.src.var),
+            "endElement": c.dst.unit,
+            "endConnector": fmu_name(dst, c.dst.var),
+        }
+        if c.suppress_unit_conversion:
+            attrs["suppressUnitConversion"] = "true"
+        conn = ET.SubElement(conns, qname(SSD, "Connection"), attrs)
+        lt = ssp_transformation(c, src, dst)
+        if c.suppress_unit_conversion or not lt.is_identity:
+            ET.SubElement(
+                conn,
+                qname(SSC, "LinearTransformation"),
+                factor=repr(lt.factor),
+                offset=repr(lt.offset),
+            )
+    _units(root, used)
     exp = ET.SubElement(
         root,
         qname(SSD, "DefaultExperiment"),
@@ -123,10 +173,20 @@ def _ssd(prep: Prepared, fmus: dict[str, str]) -> bytes:
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
+def fmu_name(ports: Ports, name: str) -> str:
+    """The FMU's own name of the scenario's variable ``name``."""
+    return ports.fmu_names.get(name, name)
+
+
 def _extras(s: Scenario, cycle: str | None) -> bytes:
     data = s.model_dump(mode="json")
     data = {k: v for k, v in data.items() if k not in ("fmus", "connections")}
     data["cycle"] = cycle
+    data[CONTRACTS] = {
+        unit: spec.contract.model_dump(mode="json")
+        for unit, spec in s.fmus.items()
+        if spec.contract is not None
+    }
     return (json.dumps(data, indent=2) + "\n").encode()
 
 
@@ -134,6 +194,7 @@ def export_ssp(scenario: Scenario, out: Path) -> Path:
     """Check the scenario and write it with its FMUs and parameter values as an SSP archive."""
     prep = Prepared(scenario)
     fmus = _fmu_names(scenario)
+    ports = {u: ports_of(spec.contract, prep.descriptions[u]) for u, spec in scenario.fmus.items()}
     cycle_value: str | None = None
     cycle_csv: tuple[str, str] | None = None
     if scenario.cycle is not None:
@@ -146,8 +207,8 @@ def export_ssp(scenario: Scenario, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".part")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", _ssd(prep, fmus))
-        z.writestr(PARAMETERS, _parameter_set(prep, cycle_value))
+        z.writestr("SystemStructure.ssd", _ssd(prep, ports, fmus))
+        z.writestr(PARAMETERS, _parameter_set(prep, ports, cycle_value))
         z.writestr(EXTRAS, _extras(scenario, cycle_value))
         if cycle_csv:
             z.writestr(*cycle_csv)

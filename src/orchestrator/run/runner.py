@@ -292,7 +292,7 @@ class _Run:
         for name in s.fmus:
             self.units[name] = Unit(name, s.fmu_path(name), prep.descriptions[name])
         for name, unit in self.units.items():
-            ports = ports_of(s.fmus[name], unit.md)  # start values may name contract ports
+            ports = ports_of(s.fmus[name].contract, unit.md)  # start values may name contract ports
             unit.instantiate(self.log, s.start_time)
             unit.set_values(params[name])
             unit.set_values(ports.fmu_values(s.fmus[name].start))

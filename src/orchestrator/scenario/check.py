@@ -191,7 +191,7 @@ class _Checker:
         self.src = scenario.source
         self.md = descriptions
         self.ports: dict[str, Ports] = {
-            name: ports_of(scenario.fmus.get(name), md) for name, md in descriptions.items()
+            name: ports_of(scenario.fmus[name].contract, md) for name, md in descriptions.items()
         }
         self.vars = {name: p.variables for name, p in self.ports.items()}
         self.problems: list[Problem] = []

@@ -92,13 +92,13 @@ def check_map(contract: Contract, md: ModelDescription, mapping: Mapping[str, st
             out.append((cname, f"{cname!r} is not a variable of the {contract.name} contract "
                         f"({', '.join(names)}){did_you_mean(cname, names)}"))  # fmt: skip
         elif fname not in variables:
-            out.append((cname, f"{md.modelName} has no variable {fname!r}"
+            out.append((cname, f"the FMU has no variable {fname!r}"
                         f"{did_you_mean(fname, variables)}"))  # fmt: skip
         elif fname in taken:
-            out.append((cname, f"{fname!r} already stands for {taken[fname]!r}"))
+            out.append((cname, f"the FMU's {fname!r} already stands for {taken[fname]!r}"))
         elif cname != fname and cname in variables and cname not in mapping.values():
-            out.append((cname, f"{md.modelName} has a variable {cname!r} of its own: the "
-                        f"contract's {cname!r} cannot name its {fname!r}"))  # fmt: skip
+            out.append((cname, f"the FMU has a variable {cname!r} of its own: the contract's "
+                        f"{cname!r} cannot name its {fname!r} (map both, or neither)"))  # fmt: skip
         else:
             taken[fname] = cname
     return out

@@ -51,6 +51,13 @@ class Linear:
         return Linear(after.factor * self.factor, after.factor * self.offset + after.offset)
 
 
+    def inverse(self) -> Linear:
+        """``x`` from ``y`` (exact for the identity; otherwise within rounding)."""
+        if self.is_identity:
+            return self
+        return Linear(1.0 / self.factor, -self.offset / self.factor)
+
+
 IDENTITY = Linear()
 
 
@@ -65,9 +72,10 @@ class UnitDef:
 
     @property
     def dimension(self) -> str:
-        """The exponents as text: ``rad.s-1``, ``kg.m2.s-2``, ``1`` for none."""
-        parts = [f"{b}{'' if e == 1 else e}" for b, e in zip(BASE_UNITS, self.exponents) if e]
-        return ".".join(parts) or "1"
+        """The exponents as text, positive ones first: ``rad.s-1``, ``kg.m2.s-2``, ``1``."""
+        pairs = list(zip(BASE_UNITS, self.exponents))
+        ups = [f"{b}{'' if e == 1 else e}" for b, e in pairs if e > 0]
+        return ".".join(ups + [f"{b}{e}" for b, e in pairs if e < 0]) or "1"
 
 
 def unit_def(name: str, base: Mapping[str, Any] | Any) -> UnitDef:

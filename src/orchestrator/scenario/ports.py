@@ -25,9 +25,15 @@ from fmpy.model_description import ModelDescription, ModelVariable
 from orchestrator.fmi.unit import unit_of, variables_of
 from orchestrator.scenario.contract import Contract, check_map, load_contract
 from orchestrator.scenario.conversion import IDENTITY, Linear, UnitDef, convert, definitions_of
-from orchestrator.scenario.model import Connection, UnitSpec
+from orchestrator.scenario.model import Connection, ContractRef
 
-__all__ = ["Ports", "ports_of", "connection_map"]
+__all__ = [
+    "Ports",
+    "ports_of",
+    "connection_map",
+    "ssp_transformation",
+    "from_ssp_transformation",
+]
 
 
 @dataclass(frozen=True)
@@ -53,13 +59,13 @@ class Ports:
         return out
 
 
-def ports_of(spec: UnitSpec | None, md: ModelDescription) -> Ports:
-    """The scenario's view of one unit. Map entries that the contract check refuses, and
-    contract variables the FMU lacks or cannot convert, are left as the FMU has them (their
-    problems are reported by check.py)."""
+def ports_of(ref: ContractRef | None, md: ModelDescription) -> Ports:
+    """The scenario's view of one unit, which honours the contract ``ref`` (a unit's
+    ``contract:``, or None). Map entries that the contract check refuses, and contract variables
+    the FMU lacks or cannot convert, are left as the FMU has them (their problems are reported
+    by check.py)."""
     variables = variables_of(md)
     defs = definitions_of(md)
-    ref = spec.contract if spec is not None else None
     if ref is None:
         return Ports(variables, defs)
     try:
@@ -142,3 +148,33 @@ def connection_map(conn: Connection, src: Ports, dst: Ports) -> Linear | str:
         units = found
     own = Linear(conn.factor, conn.offset)
     return units.then(own).then(dst.to_fmu.get(conn.dst.var, IDENTITY))
+
+
+def ssp_transformation(conn: Connection, src: Ports, dst: Ports) -> Linear:
+    """The connection's factor and offset as an SSP 1.0 ``LinearTransformation`` between the
+    FMUs' own variables (SSP applies it after converting the source to the target connector's
+    unit, which for a contract port is the FMU's, not the contract's), so that a master that
+    does what SSP says computes what :func:`connection_map` does. With
+    ``suppress_unit_conversion`` the ports' conversions are folded into it."""
+    own = Linear(conn.factor, conn.offset)
+    to_d = dst.to_fmu.get(conn.dst.var, IDENTITY)
+    if conn.suppress_unit_conversion:
+        return src.from_fmu.get(conn.src.var, IDENTITY).then(own).then(to_d)
+    if to_d.is_identity:
+        return own
+    # to_d(f y + o) = f to_d(y) + (to_d.factor o + to_d.offset (1 - f))
+    return Linear(own.factor, to_d.factor * own.offset + to_d.offset * (1.0 - own.factor))
+
+
+def from_ssp_transformation(
+    lt: Linear, suppress: bool, src: Ports, src_var: str, dst: Ports, dst_var: str
+) -> Linear:
+    """:func:`ssp_transformation` undone: the factor and offset of a scenario's connection
+    (between ports) from an SSP one (between the FMUs' variables). Exact where no contract port
+    converts, otherwise within rounding."""
+    to_d = dst.to_fmu.get(dst_var, IDENTITY)
+    if suppress:
+        return src.from_fmu.get(src_var, IDENTITY).inverse().then(lt).then(to_d.inverse())
+    if to_d.is_identity:
+        return lt
+    return Linear(lt.factor, (lt.offset - to_d.offset * (1.0 - lt.factor)) / to_d.factor)

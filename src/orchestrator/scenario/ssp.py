@@ -3,6 +3,12 @@
 Reading uses fmpy's SSD reader, which validates against the SSP 1.0 schemas. An SSP from another
 tool runs too when it is flat (components and connections in the top-level system); the extras
 that SSP has no place for come from ``resources/dynobed-scenario.json`` when it is there.
+
+A connection's ``<ssc:LinearTransformation>`` and ``suppressUnitConversion`` are read here (fmpy
+0.3.32 looks for the transformation in the wrong namespace); the unit conversion itself follows
+from the FMUs' declared units and definitions, as for a YAML scenario (connector units are not
+read: ours are the FMU variables'). A unit with a contract (the extras' ``contracts``) gets its
+``map:`` back, and its connections and start values the contract's names (ports.py).
 """
 
 from __future__ import annotations
@@ -17,21 +23,36 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.errors import InputError
+from orchestrator.scenario.conversion import IDENTITY, Linear
 from orchestrator.scenario.model import (
+    ContractRef,
     Scenario,
     apply_overrides,
     load_scenario,
     scenario_from_data,
 )
+from orchestrator.scenario.ports import Ports, from_ssp_transformation, ports_of
 from orchestrator.scenario.yamlsource import Source
 
-__all__ = ["load_ssp", "load_any", "is_ssp", "SSD", "SSC", "SSV", "DYNOBED", "EXTRAS", "qname"]
+__all__ = [
+    "load_ssp",
+    "load_any",
+    "is_ssp",
+    "SSD",
+    "SSC",
+    "SSV",
+    "DYNOBED",
+    "EXTRAS",
+    "CONTRACTS",
+    "qname",
+]
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 DYNOBED = "urn:dynobed:ssp:1"
 EXTRAS = "resources/dynobed-scenario.json"
+CONTRACTS = "contracts"  # the extras' key: each unit's ``contract:`` (with its map)
 
 for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("dynobed", DYNOBED)):
     ET.register_namespace(_prefix, _uri)
@@ -80,20 +101,83 @@ def _scenario_data(path: Path, folder: Path) -> dict[str, Any]:
     if "stop_time" not in data or data["stop_time"] is None:
         data["stop_time"] = _stop_time(folder)
     data.setdefault("step", _step(folder))
+    contracts = data.pop(CONTRACTS, None) or {}
     data["fmus"] = {c.name: {"fmu": c.source} for c in find_components(system)}
+    for name, ref in contracts.items():
+        if name in data["fmus"]:
+            data["fmus"][name]["contract"] = ref
     for c in system.connections:
         if c.startElement is None or c.endElement is None:
             raise InputError(f"{path}: connections to system connectors are not supported")
-    data["connections"] = [
-        f"{c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}"
-        for c in system.connections
-    ]
-    _bind_parameters(system, data, folder)
+    ports = _ports(data, folder)
+    data["connections"] = [_connection(c, ports) for c in _connections(folder)]
+    _bind_parameters(system, data, folder, ports)
     return data
 
 
-def _bind_parameters(system: Any, data: dict[str, Any], folder: Path) -> None:
-    """System-level bindings name ``unit.variable``; component-level ones ``variable``."""
+def _ports(data: dict[str, Any], folder: Path) -> dict[str, Ports]:
+    """Each unit's ports (their names and conversions) as the scenario will see them."""
+    from orchestrator.fmi.unit import load_description
+
+    out = {}
+    for name, spec in data["fmus"].items():
+        raw = spec.get("contract")
+        try:
+            ref = ContractRef.model_validate(raw) if raw is not None else None
+        except ValueError:
+            ref = None  # the scenario's validation reports it
+        out[name] = ports_of(ref, load_description(folder / spec["fmu"]))
+    return out
+
+
+def _connections(folder: Path) -> list[dict[str, Any]]:
+    """The top-level system's connections: ends, transformation, suppressUnitConversion."""
+    root = ET.parse(folder / "SystemStructure.ssd").getroot()
+    out = []
+    for c in root.findall(f"{qname(SSD, 'System')}/{qname(SSD, 'Connections')}/*"):
+        lt = c.find(qname(SSC, "LinearTransformation"))
+        out.append(
+            {
+                "ends": [c.get(k) for k in ("startElement", "startConnector")]
+                + [c.get(k) for k in ("endElement", "endConnector")],
+                "lt": None
+                if lt is None
+                else Linear(float(lt.get("factor", 1.0)), float(lt.get("offset", 0.0))),
+                "suppress": c.get("suppressUnitConversion") in ("true", "1"),
+            }
+        )
+    return out
+
+
+def _connection(c: dict[str, Any], ports: dict[str, Ports]) -> Any:
+    """One connection in the scenario's terms: contract names, the factor and offset undone from
+    the FMUs' units (ports.from_ssp_transformation)."""
+    su, sv, du, dv = c["ends"]
+    src, dst = ports.get(su), ports.get(du)
+    sv, dv = _port_name(src, sv), _port_name(dst, dv)
+    lt: Linear = c["lt"] or IDENTITY
+    if src is not None and dst is not None:
+        lt = from_ssp_transformation(lt, c["suppress"], src, sv, dst, dv)
+    text = f"{su}.{sv} -> {du}.{dv}"
+    if lt.is_identity and not c["suppress"]:
+        return text
+    out: dict[str, Any] = {"connect": text, "factor": lt.factor, "offset": lt.offset}
+    if c["suppress"]:
+        out["suppress_unit_conversion"] = True
+    return out
+
+
+def _port_name(ports: Ports | None, fmu_name: str) -> str:
+    if ports is None:
+        return fmu_name
+    return ports.hidden(fmu_name) or fmu_name
+
+
+def _bind_parameters(
+    system: Any, data: dict[str, Any], folder: Path, ports: dict[str, Ports]
+) -> None:
+    """System-level bindings name ``unit.variable``; component-level ones ``variable``. An input
+    a contract port stands for gets its start value under the port's name, in its unit."""
     from orchestrator.fmi.unit import load_description
 
     cycle_param = data.get("cycle_parameter")
@@ -114,7 +198,12 @@ def _bind_parameters(system: Any, data: dict[str, Any], folder: Path) -> None:
                     (v.causality for v in md.modelVariables if v.name == var), "parameter"
                 )
                 section = "start" if causality == "input" else "parameters"
-                spec.setdefault(section, {})[var] = _value(p)
+                value = _value(p)
+                port = ports[unit].hidden(var) or var if unit in ports else var
+                lin = ports[unit].to_fmu.get(port) if unit in ports else None
+                if lin is not None:
+                    value = lin.inverse()(float(value))
+                spec.setdefault(section, {})[port] = value
 
 
 def _stop_time(folder: Path) -> float | None:
