@@ -50,7 +50,6 @@ class Linear:
             return self
         return Linear(after.factor * self.factor, after.factor * self.offset + after.offset)
 
-
     def inverse(self) -> Linear:
         """``x`` from ``y`` (exact for the identity; otherwise within rounding)."""
         if self.is_identity:
