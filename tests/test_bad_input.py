@@ -172,6 +172,18 @@ CASES = [
               "- driver.accel_pedal => powertrain.accel_pedal"),
          f"{Y}:79: connections[0]: expected 'UNIT.OUTPUT -> UNIT.INPUT' "
          "(got 'driver.accel_pedal => powertrain.accel_pedal')"),
+    Case("connection-key", "a misspelt key of a connection with a factor",
+         edit("- driver.accel_pedal -> powertrain.accel_pedal",
+              "- {connect: driver.accel_pedal -> powertrain.accel_pedal, factr: 2}"),
+         f"{Y}:79: connections[0].factr: unknown key (did you mean 'factor'?)"),
+    Case("connection-factor", "a factor that is not a number",
+         edit("- driver.accel_pedal -> powertrain.accel_pedal",
+              "- connect: driver.accel_pedal -> powertrain.accel_pedal\n    factor: fast"),
+         f"{Y}:80: connections[0].factor: expected a number (got 'fast')"),
+    Case("connection-no-connect", "a connection mapping without connect",
+         edit("- driver.accel_pedal -> powertrain.accel_pedal", "- {factor: 2}"),
+         f"{Y}:79: connections[0]: expected a mapping with 'connect: UNIT.OUTPUT -> UNIT.INPUT' "
+         "and optionally factor, offset, suppress_unit_conversion (got keys factor)"),
     Case("bad-name", "a scenario name that cannot name a folder",
          edit("name: nedc", "name: my run"),
          f"{Y}:21: name: 'my run' names the results folder: use letters, digits, '_', '.' and "
@@ -250,6 +262,23 @@ CASES = [
          edit("rolling_coeff: 0.012", "rolling_coeff: 1.2"),
          f"{Y}:54: fmus.roadload.parameters.rolling_coeff: 1.2 is outside the declared range "
          "[0.0, 1.0]"),
+    Case("map-not-in-contract", "a map key that is no contract variable",
+         edit("    contract: powertrain",
+              "    contract: {name: powertrain, map: {acel_pedal: accel_pedal}}"),
+         f"{Y}:41: fmus.powertrain.contract.map.acel_pedal: powertrain (EvPowertrain): "
+         "'acel_pedal' is not a variable of the powertrain contract (accel_pedal, brake_pedal, "
+         "shaft_speed, shaft_torque) (did you mean 'accel_pedal'?)"),
+    Case("map-unknown-variable", "a map naming a variable the FMU does not have",
+         edit("    contract: powertrain",
+              "    contract: {name: powertrain, map: {accel_pedal: throttle}}"),
+         f"{Y}:41: fmus.powertrain.contract.map.accel_pedal: powertrain (EvPowertrain): the "
+         "FMU has no variable 'throttle'"),
+    Case("map-hides-a-variable", "a map giving a contract name the FMU uses for another",
+         edit("    contract: powertrain",
+              "    contract: {name: powertrain, map: {shaft_torque: torque_demand}}"),
+         f"{Y}:41: fmus.powertrain.contract.map.shaft_torque: powertrain (EvPowertrain): the "
+         "FMU has a variable 'shaft_torque' of its own: the contract's 'shaft_torque' cannot "
+         "name its 'torque_demand' (map both, or neither)"),
     Case("unknown-unit", "a connection from a misspelt unit",
          edit("- driver.accel_pedal -> powertrain.accel_pedal",
               "- drivr.accel_pedal -> powertrain.accel_pedal"),
@@ -277,7 +306,7 @@ CASES = [
          edit("- testbed.dyno_speed -> roadload.dyno_speed",
               "- roadload.v_vehicle -> roadload.dyno_speed"),
          f"{Y}:85: connections[6]: unit mismatch: roadload.v_vehicle is in m/s, "
-         "roadload.dyno_speed in rad/s"),
+         "roadload.dyno_speed in rad/s (different dimensions: m/s is m.s-1, rad/s is rad.s-1)"),
     Case("type-mismatch", "a Boolean output into a Real input",
          edit("- driver.brake_pedal -> roadload.brake_pedal",
               "- testbed.meter_overrange -> roadload.brake_pedal"),

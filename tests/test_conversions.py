@@ -397,3 +397,16 @@ def test_a_mapped_powertrain_survives_export_ssp(supplier: Path) -> None:
         assert main(argv) == 0
         metrics.append(json.loads((out / "summary.json").read_text())["metrics"])
     assert metrics[0] == metrics[1]
+
+
+def test_check_prints_the_ports_and_what_each_connection_does(supplier: Path, capsys) -> None:
+    assert main(["check", str(supplier)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "  port: powertrain.accel_pedal -> the FMU's throttle [1 -> %]: 100.0 * value" in out
+    assert (
+        "  port: powertrain.shaft_torque <- the FMU's output_torque [N.m <- kN.m]: 1000.0 * value"
+    ) in out
+    assert (
+        f"  converted: testbed.dyno_speed -> powertrain.shaft_speed: {30 / math.pi!r} * value"
+        in (out)
+    )

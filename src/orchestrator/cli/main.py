@@ -100,7 +100,37 @@ def _cmd_check(args: argparse.Namespace) -> int:
     print(f"  order: {' -> '.join(order)}")
     for c in delayed:
         print(f"  one step delayed: {c}")
+    for line in _conversions(prep):
+        print(f"  {line}")
     return 0
+
+
+def _conversions(prep: Any) -> list[str]:
+    """The contract ports under other names or units, and what each connection does to a value
+    on its way (``scale * value + offset``, planned once: docs/scenarios.md)."""
+    from orchestrator.fmi.unit import unit_of
+    from orchestrator.scenario.ports import connection_map
+
+    lines = []
+    for unit, ports in prep.ports.items():
+        own = {v.name: v for v in prep.descriptions[unit].modelVariables}
+        for port, fmu_name in ports.fmu_names.items():
+            var, theirs = ports.variables[port], own[fmu_name]
+            lin = ports.to_fmu.get(port) or ports.from_fmu.get(port)
+            arrow = "<-" if var.causality == "output" else "->"
+            how = f" [{unit_of(var)} {arrow} {unit_of(theirs)}]: {_linear(lin)}" if lin else ""
+            print_name = f"{unit}.{port} {arrow} the FMU's {fmu_name}{how}"
+            lines.append(f"port: {print_name}")
+    for c in prep.scenario.connections:
+        lin = connection_map(c, prep.ports[c.src.unit], prep.ports[c.dst.unit])
+        if not isinstance(lin, str) and not lin.is_identity:
+            lines.append(f"converted: {c}: {_linear(lin)}")
+    return lines
+
+
+def _linear(lin: Any) -> str:
+    text = f"{lin.factor!r} * value"
+    return text + (f" + {lin.offset!r}" if lin.offset else "")
 
 
 # One entry per subcommand: name -> function that adds its subparser (cantools' pattern). A new

@@ -78,6 +78,9 @@ class Prepared:
         stop = stop_time_of(scenario, duration)
         assert stop is not None
         self.stop_time = stop
+        self.ports = {  # each unit's variables by the scenario's names (scenario/ports.py)
+            n: ports_of(spec.contract, self.descriptions[n]) for n, spec in scenario.fmus.items()
+        }
         self.n_steps = int(round((stop - scenario.start_time) / scenario.step))
 
 
