@@ -23,7 +23,7 @@ import attrs
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from orchestrator.fmi.unit import unit_of, variables_of
-from orchestrator.scenario.contract import Contract, check_map, load_contract
+from orchestrator.scenario.contract import check_map, load_contract
 from orchestrator.scenario.conversion import IDENTITY, Linear, UnitDef, convert, definitions_of
 from orchestrator.scenario.model import Connection, ContractRef
 
@@ -89,15 +89,17 @@ def ports_of(ref: ContractRef | None, md: ModelDescription) -> Ports:
             continue  # the contract check reports it; the variable stays as it is
         if fname == cv.name and theirs.is_identity:
             continue
-        ours = convert(cv.unit, contract.units, unit_of(var), defs)  # contract -> FMU
-        assert isinstance(ours, Linear)
         renamed[fname] = _port(var, cv.name, cv.unit, theirs)
         fmu_names[cv.name] = fname
-        if not theirs.is_identity:
-            (to_fmu if var.causality != "output" else from_fmu)[cv.name] = (
-                ours if var.causality != "output" else theirs
-            )
-    units = {**_only_new(contract, defs), **defs}  # the ports' units are the contract's
+        if theirs.is_identity:
+            pass
+        elif var.causality == "output":
+            from_fmu[cv.name] = theirs
+        else:
+            ours = convert(cv.unit, contract.units, unit_of(var), defs)  # contract -> FMU
+            assert isinstance(ours, Linear)
+            to_fmu[cv.name] = ours
+    units = {**contract.units, **defs}  # the ports' units are the contract's (or the FMU's own)
     if not renamed:
         return Ports(variables, units)
     view = {}
@@ -108,10 +110,6 @@ def ports_of(ref: ContractRef | None, md: ModelDescription) -> Ports:
         elif name not in fmu_names:  # a contract name is not also the FMU's for another one
             view[name] = var
     return Ports(view, units, fmu_names, to_fmu, from_fmu)
-
-
-def _only_new(contract: Contract, defs: Mapping[str, UnitDef]) -> dict[str, UnitDef]:
-    return {u: d for u, d in contract.units.items() if u not in defs}
 
 
 def _port(var: ModelVariable, name: str, unit: str, to_contract: Linear) -> ModelVariable:
