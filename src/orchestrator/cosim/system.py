@@ -13,6 +13,14 @@ a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A un
 gathered from those buffers by index. An input fed from a table (``inputs:``) has a slot of its
 own after all outputs, named as the input (``unit.input``), which the steppers fill from the
 table's samples (:mod:`.tables`): the unit gathers it like any output.
+
+Names are the scenario's (scenario/ports.py: a unit in a contract slot is seen through its
+contract). What a Real connection does to a value — unit conversion, its own factor and offset,
+a contract port's conversion — is one ``scale * value + offset`` per input slot, planned here
+(``real_in_scale``, ``real_in_offset``); a contract port's output conversion is one per output
+slot (``real_out_scale``, ``real_out_offset``), applied right after ``fmi2GetReal``. A unit
+with nothing to convert has ``None`` there, and the stepper copies its values exactly as it did
+before conversions existed.
 """
 
 from __future__ import annotations
@@ -21,10 +29,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from fmpy.model_description import ModelVariable
 
 from orchestrator.cosim.tables import TableSlots, sample_feeds
 from orchestrator.fmi.unit import Unit
-from orchestrator.scenario.model import Connection, Scenario
+from orchestrator.scenario.conversion import Linear
+from orchestrator.scenario.model import Connection, Scenario, Signal
+from orchestrator.scenario.ports import Ports, connection_map, ports_of
 from orchestrator.scenario.tables import Feed
 
 __all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
@@ -103,6 +114,11 @@ class UnitLayout:
     int_in_src: np.ndarray  # indices into the int buffer
     bool_in_vr: np.ndarray
     bool_in_src: np.ndarray
+    ports: Ports | None = None  # the unit's variables by the scenario's names
+    real_in_scale: np.ndarray | None = None  # per Real input: value = scale * source + offset
+    real_in_offset: np.ndarray | None = None
+    real_out_scale: np.ndarray | None = None  # per Real output: value = scale * FMU's + offset
+    real_out_offset: np.ndarray | None = None
 
 
 def stepping(scenario: Scenario) -> tuple[list[str], list[Connection]]:
@@ -130,6 +146,16 @@ class Plan:
     def columns(self) -> list[str]:
         return self.real_names + self.int_names
 
+    def layout(self, unit: str) -> UnitLayout:
+        return next(lay for lay in self.layouts if lay.unit.name == unit)
+
+    def variable(self, signal: str) -> ModelVariable:
+        """The variable a scenario's ``unit.name`` names (a contract port: the contract's name
+        and unit)."""
+        unit, _, name = signal.partition(".")
+        lay = self.layout(unit)
+        return lay.ports.variables[name] if lay.ports else lay.unit.variables[name]
+
     def column(self, signal: str) -> int:
         if signal in self.real_index:
             return self.real_index[signal]
@@ -144,25 +170,39 @@ def _i64(values: list[int]) -> np.ndarray:
     return np.array(values, dtype=np.intp)
 
 
+def _maps(maps: list[Linear]) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Scale and offset arrays, or (None, None) when every map is the identity.
+
+    A zero offset is stored as -0.0: ``x + -0.0`` is ``x`` for every double, signed zeros
+    included (``+0.0`` would turn a product of -0.0 into +0.0), so ``scale * x + offset`` is
+    exactly the rounded product ``scale * x``, and 1.0 and -0.0 leave a value as it was."""
+    if all(m.is_identity for m in maps):
+        return None, None
+    return (
+        np.array([m.factor for m in maps], dtype=np.float64),
+        np.array([m.offset if m.offset != 0.0 else -0.0 for m in maps], dtype=np.float64),
+    )
+
+
 def plan_system(
     scenario: Scenario, units: dict[str, Unit], feeds: Sequence[Feed] = (), n_steps: int = 0
 ) -> Plan:
     """Lay out buffers for checked scenario and units (check.py guarantees names are valid),
     with a slot for each table input, sampled at the ``n_steps`` steps of the run."""
     order, delayed = stepping(scenario)
+    ports = {name: ports_of(scenario.fmus[name].contract, u.md) for name, u in units.items()}
 
     real_names: list[str] = []
     int_names: list[str] = []
     outs: dict[str, tuple[list[int], slice, list[int], slice, list[int], slice]] = {}
+    out_maps: dict[str, list[Linear]] = {}
     for name in order:
-        u = units[name]
-        reals = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        variables = ports[name].variables.values()
+        reals = [v for v in variables if v.causality == "output" and v.type == "Real"]
         ints = [
-            v
-            for v in u.md.modelVariables
-            if v.causality == "output" and v.type in ("Integer", "Enumeration")
+            v for v in variables if v.causality == "output" and v.type in ("Integer", "Enumeration")
         ]
-        bools = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+        bools = [v for v in variables if v.causality == "output" and v.type == "Boolean"]
         r0 = len(real_names)
         real_names += [f"{name}.{v.name}" for v in reals]
         i0 = len(int_names)
@@ -177,6 +217,7 @@ def plan_system(
             [v.valueReference for v in bools],
             slice(b0, len(int_names)),
         )
+        out_maps[name] = [ports[name].from_fmu.get(v.name, Linear()) for v in reals]
     tables = None
     if feeds:
         tables = sample_feeds(
@@ -186,21 +227,36 @@ def plan_system(
         int_names += tables.int_names
     real_index = {n: i for i, n in enumerate(real_names)}
     int_index = {n: i for i, n in enumerate(int_names)}
-    sources = [(str(c.src), c.dst) for c in scenario.connections]
-    sources += [(str(f.signal), f.signal) for f in feeds]  # a table input gathers its own slot
+    # (source slot, destination, the connection or None: a table input gathers its own slot)
+    sources: list[tuple[str, Signal, Connection | None]] = [
+        (str(c.src), c.dst, c) for c in scenario.connections
+    ]
+    sources += [(str(f.signal), f.signal, None) for f in feeds]
 
     layouts = []
     for name in order:
         u = units[name]
         inputs: dict[str, list[tuple[int, int]]] = {"Real": [], "Integer": [], "Boolean": []}
-        for src, dst in sources:
+        in_maps: list[Linear] = []
+        for src, dst, conn in sources:
             if dst.unit != name:
                 continue
-            var = u.variables[dst.var]
+            var = ports[name].variables[dst.var]
             kind = "Integer" if var.type == "Enumeration" else var.type
             idx = real_index[src] if kind == "Real" else int_index[src]
             inputs[kind].append((var.valueReference, idx))
+            if kind == "Real":
+                # A table input is in the scenario's names and units: only a port converts it.
+                m = (
+                    connection_map(conn, ports[conn.src.unit], ports[name])
+                    if conn is not None
+                    else ports[name].to_fmu.get(dst.var, Linear())
+                )
+                assert isinstance(m, Linear), m  # check.py refuses units that do not convert
+                in_maps.append(m)
         rvr, rsl, ivr, isl, bvr, bsl = outs[name]
+        in_scale, in_offset = _maps(in_maps)
+        out_scale, out_offset = _maps(out_maps[name])
         layouts.append(
             UnitLayout(
                 unit=u,
@@ -216,6 +272,11 @@ def plan_system(
                 int_in_src=_i64([i for _, i in inputs["Integer"]]),
                 bool_in_vr=_u32([vr for vr, _ in inputs["Boolean"]]),
                 bool_in_src=_i64([i for _, i in inputs["Boolean"]]),
+                ports=ports[name],
+                real_in_scale=in_scale,
+                real_in_offset=in_offset,
+                real_out_scale=out_scale,
+                real_out_offset=out_offset,
             )
         )
     return Plan(order, layouts, real_names, int_names, real_index, int_index, delayed, tables)

@@ -36,6 +36,7 @@ from orchestrator.scenario.check import (
     table_feeds,
 )
 from orchestrator.scenario.model import Scenario, load_scenario_partial, sort_problems
+from orchestrator.scenario.ports import ports_of
 from orchestrator.scenario.tables import read_tables
 
 __all__ = [
@@ -86,6 +87,9 @@ class Prepared:
         stop = stop_time_of(scenario, duration)
         assert stop is not None
         self.stop_time = stop
+        self.ports = {  # each unit's variables by the scenario's names (scenario/ports.py)
+            n: ports_of(spec.contract, self.descriptions[n]) for n, spec in scenario.fmus.items()
+        }
         self.n_steps = int(round((stop - scenario.start_time) / scenario.step))
 
 
@@ -302,10 +306,12 @@ class _Run:
         self.plan = plan = plan_system(s, self.units, prep.feeds, prep.n_steps)
         table_start = plan.tables.initial_values() if plan.tables else {}
         for name, unit in self.units.items():
+            ports = ports_of(s.fmus[name].contract, unit.md)  # start values may name contract ports
             unit.instantiate(self.log, s.start_time)
             unit.set_values(params[name])
-            unit.set_values(dict(s.fmus[name].start))
-            unit.initialize(s.start_time, prep.stop_time, table_start.get(name))
+            unit.set_values(ports.fmu_values(s.fmus[name].start))
+            fed = table_start.get(name)
+            unit.initialize(s.start_time, prep.stop_time, ports.fmu_values(fed) if fed else None)
         self.master = master = Master(
             plan,
             self.log,
