@@ -7,7 +7,7 @@ export PATH := $(BIN):$(PATH)
 MODELS  := driver ev_powertrain roadload testbed engine_emulator hev_powertrain hcu
 FMUS    := fmus/Driver.fmu fmus/EvPowertrain.fmu fmus/RoadLoad.fmu fmus/TestBed.fmu \
            fmus/EngineEmulator.fmu fmus/HevPowertrain.fmu fmus/Hcu.fmu fmus/CEvPowertrain.fmu \
-           fmus/CanBridge.fmu
+           fmus/CEvPowertrain3.fmu fmus/CanBridge.fmu
 # pythonfmu's FMI wrapper rebuilt against this machine's libpython, so that C hosts load the FMUs.
 NATIVE  := build/native/libpythonfmu-export.so
 SHARED  := models/benchfmu.py $(wildcard src/benchphysics/*.py) $(NATIVE)
@@ -56,6 +56,20 @@ fmus/CEvPowertrain.fmu: c/ev_powertrain/ev_powertrain.c c/ev_powertrain/modelDes
 	cp c/ev_powertrain/modelDescription.xml build/CEvPowertrain/
 	mkdir -p build/CEvPowertrain/sources && cp $< build/CEvPowertrain/sources/
 	rm -f $@ && cd build/CEvPowertrain && $(BIN)/python -m zipfile -c $(CURDIR)/$@ \
+	    modelDescription.xml binaries sources
+	fmpy validate $@
+
+# The same powertrain as an FMI 3.0 FMU against fmpy's FMI 3 headers, its ports named and scaled
+# as a supplier's (c/ev_powertrain3, docs/fmi3.md); c/fmi3_stubs.h refuses what it does not do.
+FMI3_PLATFORM = x86_64-linux
+fmus/CEvPowertrain3.fmu: c/ev_powertrain3/ev_powertrain3.c c/ev_powertrain3/modelDescription.xml \
+                         c/fmi3_stubs.h
+	@mkdir -p build/CEvPowertrain3/binaries/$(FMI3_PLATFORM) build/CEvPowertrain3/sources fmus
+	$(CC) -std=c99 -O2 -ffp-contract=off -fPIC -shared -Wall -Wextra -I$(FMI_HEADERS) -Ic \
+	    -o build/CEvPowertrain3/binaries/$(FMI3_PLATFORM)/CEvPowertrain3.so $< -lm
+	cp c/ev_powertrain3/modelDescription.xml build/CEvPowertrain3/
+	cp $< c/fmi3_stubs.h build/CEvPowertrain3/sources/
+	rm -f $@ && cd build/CEvPowertrain3 && $(BIN)/python -m zipfile -c $(CURDIR)/$@ \
 	    modelDescription.xml binaries sources
 	fmpy validate $@
 

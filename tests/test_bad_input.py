@@ -203,9 +203,9 @@ CASES = [
                     edit("../fmus/TestBed.fmu", "x.fmu")(s))[1],
          f"{Y}:70: fmus.testbed.fmu: <dir>/scenarios/x.fmu: not an FMU (an FMU is a zip "
          "archive)"),
-    Case("fmu-fmi3", "an FMU that is not FMI 2.0",
-         fmu_variant("Driver.fmu", xml_edit(r'fmiVersion="2.0"', 'fmiVersion="3.0"')),
-         f"{Y}:28: fmus.driver.fmu: FMI 3.0 FMU; FMI 2.0 is required"),
+    Case("fmu-fmi1", "an FMU that is neither FMI 2.0 nor 3.0",
+         fmu_variant("Driver.fmu", xml_edit(r'fmiVersion="2.0"', 'fmiVersion="1.0"')),
+         f"{Y}:28: fmus.driver.fmu: FMI 1.0 FMU; FMI 2.0 or 3.0 is required"),
     Case("fmu-model-exchange", "an FMU without co-simulation (model exchange only)",
          fmu_variant("Driver.fmu", xml_edit(r"<CoSimulation\b", "<ModelExchange")),
          f"{Y}:28: fmus.driver.fmu: FMU does not support co-simulation (it is model exchange "

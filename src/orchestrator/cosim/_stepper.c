@@ -9,9 +9,14 @@
  * time; here the calls are plain C calls. The GIL stays held (the caller is Python and the
  * FMUs may be Python, too), and the loop stops at the first call whose status is worse than
  * fmi2Warning, reporting the unit, the call and the status.
+ *
+ * A unit may be FMI 3.0 (fmi_major 3): the same loop calls fmi3SetFloat64/Int32/Boolean,
+ * fmi3DoStep and the gets in their FMI 3 forms (set3, do_step3, get3 below); FMI 2 units take
+ * the branch they always took.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 #include <time.h>
@@ -19,9 +24,15 @@
 typedef int (*array_fn)(void *, const unsigned int *, size_t, void *);
 typedef int (*step_fn)(void *, double, double, int);
 typedef int (*bool_status_fn)(void *, int, int *);
+/* FMI 3.0 (issue 14): values get a count after them; doStep returns four results through
+   pointers (eventHandlingNeeded, terminateSimulation, earlyReturn: fmi3Boolean, C's one-byte
+   bool; lastSuccessfulTime). set_fn/get_fn/do_step of an FMI 3 unit hold these, cast back here. */
+typedef int (*array3_fn)(void *, const unsigned int *, size_t, void *, size_t);
+typedef int (*step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
 enum { K_REAL = 0, K_INT = 1, K_BOOL = 2, N_KINDS = 3 };
 enum { CALL_SET = 0, CALL_DO_STEP = 3, CALL_GET = 4 }; /* set+kind, 3, get+kind */
+enum { CALL_EARLY_RETURN = 7 }; /* FMI 3: doStep returned early, which was not allowed */
 enum { FMI2_WARNING = 1, FMI2_DISCARD = 2 };   /* fmi2Status */
 enum { FMI2_TERMINATED = 3 };                 /* fmi2StatusKind */
 
@@ -42,6 +53,11 @@ typedef struct {
     long long get_n[N_KINDS];
     long long get_offset[N_KINDS];      /* where the outputs go in the shared buffer */
     double call_seconds;                /* time inside FMI calls, when profiling */
+    /* -- FMI 3.0 units (issue 14, engineer A) -- */
+    long long fmi_major;                /* 2 or 3: which form set_fn, get_fn, do_step have */
+    long long get_values[N_KINDS];      /* FMI 3 nValues of each get (> get_n for arrays) */
+    bool *set_bytes;                    /* FMI 3 Boolean inputs as fmi3Boolean (set_n[K_BOOL]) */
+    bool *get_bytes;                    /* FMI 3 Boolean outputs as fmi3Boolean (get_values) */
 } unit_t;
 
 typedef struct {
@@ -69,6 +85,50 @@ static double now(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* FMI 3 set of kind k: Booleans go through the unit's byte buffer (fmi3Boolean is one byte,
+   the gathered values are int32); nothing is allocated. */
+static int set3(unit_t *u, int k, long long cnt)
+{
+    void *values = u->set_buf[k];
+    if (k == K_BOOL) {
+        const int *src = (const int *)u->set_buf[k];
+        for (long long j = 0; j < cnt; j++)
+            u->set_bytes[j] = src[j] != 0;
+        values = u->set_bytes;
+    }
+    return ((array3_fn)u->set_fn[k])(u->component, u->set_vr[k], (size_t)cnt, values, (size_t)cnt);
+}
+
+/* FMI 3 get of kind k: get_values[k] values (an array variable has several) into dst; Booleans
+   through the byte buffer into the int32 buffer. */
+static int get3(unit_t *u, int k, long long cnt, void *dst)
+{
+    const size_t n = (size_t)u->get_values[k];
+    if (k != K_BOOL)
+        return ((array3_fn)u->get_fn[k])(u->component, u->get_vr[k], (size_t)cnt, dst, n);
+    int st = ((array3_fn)u->get_fn[k])(u->component, u->get_vr[k], (size_t)cnt, u->get_bytes, n);
+    int *out = (int *)dst;
+    for (size_t j = 0; j < n; j++)
+        out[j] = u->get_bytes[j] != 0;
+    return st;
+}
+
+/* fmi3DoStep of unit i at t. terminateSimulation (with OK, Warning or Discard) is the FMU's
+   request to end the run, as FMI 2's Discard + fmi2Terminated: ended_unit. earlyReturn, which
+   the unit was instantiated not to do (earlyReturnAllowed = false), sets *early: a fault.
+   eventHandlingNeeded is ignored: without event mode the FMU handles its events inside doStep
+   (docs/fmi3.md). */
+static int do_step3(const system_t *s, const unit_t *u, double t, int *terminated, int *early)
+{
+    bool event = false, terminate = false, early_return = false;
+    double last = t;
+    int st = ((step3_fn)u->do_step)(u->component, t, s->h * (double)u->step_every, true, &event,
+                                    &terminate, &early_return, &last);
+    *terminated = st <= FMI2_DISCARD && terminate;
+    *early = st <= FMI2_WARNING && early_return;
+    return st;
 }
 
 #define FAIL(u, call, st)            \
@@ -112,14 +172,27 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                 const size_t bytes = (size_t)cnt * (k == K_REAL ? sizeof(double) : sizeof(int));
                 if (u->set_primed[k] && memcmp(u->set_last[k], u->set_buf[k], bytes) == 0)
                     continue;
-                int st = u->set_fn[k](u->component, u->set_vr[k], (size_t)cnt, u->set_buf[k]);
+                int st;
+                if (u->fmi_major == 3)
+                    st = set3(u, k, cnt);
+                else
+                    st = u->set_fn[k](u->component, u->set_vr[k], (size_t)cnt, u->set_buf[k]);
                 if (st > FMI2_WARNING)
                     FAIL(i, CALL_SET + k, st);
                 memcpy(u->set_last[k], u->set_buf[k], bytes);
                 u->set_primed[k] = 1;
             }
-            int st = u->do_step(u->component, t, s->h * (double)u->step_every, 1);
-            if (st > FMI2_WARNING) {
+            int st;
+            if (u->fmi_major == 3) {
+                int terminated = 0, early = 0;
+                st = do_step3(s, u, t, &terminated, &early);
+                if (st > FMI2_WARNING && !terminated)
+                    FAIL(i, CALL_DO_STEP, st);
+                if (early)
+                    FAIL(i, CALL_EARLY_RETURN, st);
+                if (terminated && s->ended_unit < 0)
+                    s->ended_unit = i;
+            } else if ((st = u->do_step(u->component, t, s->h * (double)u->step_every, 1)) > FMI2_WARNING) {
                 /* fmi2Discard with fmi2Terminated set is the FMU's request to end the run:
                    finish this step for every unit, then stop. Anything else is a fault. */
                 int terminated = 0;
@@ -135,7 +208,10 @@ static long long run(system_t *s, long long n0, long long m, long long row0)
                     continue;
                 void *dst = k == K_REAL ? (void *)(real + u->get_offset[k])
                                         : (void *)(ints + u->get_offset[k]);
-                st = u->get_fn[k](u->component, u->get_vr[k], (size_t)cnt, dst);
+                if (u->fmi_major == 3)
+                    st = get3(u, k, cnt, dst);
+                else
+                    st = u->get_fn[k](u->component, u->get_vr[k], (size_t)cnt, dst);
                 if (st > FMI2_WARNING)
                     FAIL(i, CALL_GET + k, st);
             }

@@ -40,7 +40,6 @@ from orchestrator.cosim.stepper import (
     Failure,
     PythonStepper,
     Stepper,
-    address,
     make_stepper,
 )
 from orchestrator.cosim.system import Plan
@@ -134,16 +133,21 @@ class Master:
         """Fill the buffers from every unit's outputs (after initialisation)."""
         for lay in self.plan.layouts:
             u = lay.unit
-            for vr, sl, values, fn, call in (
-                (lay.real_out_vr, lay.real_out, self.real, u.get_real_fn, "fmi2GetReal"),
-                (lay.int_out_vr, lay.int_out, self.ints, u.get_int_fn, "fmi2GetInteger"),
-                (lay.bool_out_vr, lay.bool_out, self.ints, u.get_bool_fn, "fmi2GetBoolean"),
-            ):
+            outputs: tuple[tuple[np.ndarray, slice, np.ndarray, str], ...] = (
+                (lay.real_out_vr, lay.real_out, self.real, "GetReal"),
+                (lay.int_out_vr, lay.int_out, self.ints, "GetInteger"),
+                (lay.bool_out_vr, lay.bool_out, self.ints, "GetBoolean"),
+            )
+            for kind, (vr, sl, values, call) in enumerate(outputs):
                 if len(vr):
-                    status = fn(u.component, address(vr), len(vr), address(values, sl.start))
+                    status = u.get_outputs(kind, vr, sl.stop - sl.start, values[sl])
                     if status > fmi2Warning:
                         raise RunFault(
-                            u.name, call, self.t0, status_name(status), self.log.of(u.name)
+                            u.name,
+                            u.call(call),
+                            self.t0,
+                            u.status_name(status),
+                            self.log.of(u.name),
                         )
         row = np.empty(len(self.plan.columns))
         row[: self.n_real] = self.real
@@ -266,14 +270,16 @@ class Master:
     def call_fault(self, f: Failure, step: int) -> RunFault:
         """A call failed in step ``step``: fmi2DoStep(t) and the sets before it at t = t0 + step
         h, the gets after it at the step's end."""
-        t = self.t0 + (step + (1 if f.call.startswith("fmi2Get") else 0)) * self.h
-        return RunFault(f.unit, f.call, t, status_name(f.status), self.log.of(f.unit), f.status)
+        t = self.t0 + (step + (1 if f.call[4:].startswith("Get") else 0)) * self.h
+        reason = f.reason or status_name(f.status, f.fmi_major)
+        return RunFault(f.unit, f.call, t, reason, self.log.of(f.unit), f.status)
 
     def _value_fault(self, col: int, value: float, t: float) -> RunFault:
         """Output column ``col`` holds the non-finite ``value`` at time ``t``."""
         signal = self.plan.columns[col]
         unit = signal.split(".", 1)[0]
-        return RunFault(unit, "fmi2GetReal", t, f"{signal} is {value}", self.log.of(unit))
+        call = next(lay.unit.call("GetReal") for lay in self.plan.layouts if lay.unit.name == unit)
+        return RunFault(unit, call, t, f"{signal} is {value}", self.log.of(unit))
 
     def _first_non_finite(self, rows: int) -> tuple[int, int] | None:
         view = self.block[:rows, : self.n_real]

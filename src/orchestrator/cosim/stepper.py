@@ -7,6 +7,13 @@ block row. The C version exists because ctypes spends about 0.2 us converting ea
 each FMI call, a third of a 1 kHz step of pythonfmu FMUs; the Python version is the reference
 the tests hold it to and the fallback where no compiler was available at install.
 
+FMI 3.0 units (``Unit.fmi_major`` 3) are stepped by the same loop with the FMI 3 forms of the
+calls: a value count after the values (more than the value references for an array output),
+fmi3Boolean as one byte (converted through the unit's own byte buffers, preallocated), and
+fmi3DoStep's results: terminateSimulation ends the run like FMI 2's Discard + fmi2Terminated,
+earlyReturn (not allowed at instantiation) is a fault, eventHandlingNeeded is ignored (no event
+mode: docs/fmi3.md).
+
 Units with ``step_multiple`` k are stepped every k-th step over ``k h`` (libcosim's step
 multiples); between their steps their outputs hold. An ``fmi2Set*`` whose values are bit for bit
 those of the unit's previous set is skipped: an FMU keeps an input until it is set again, and a
@@ -40,6 +47,8 @@ __all__ = [
     "CALLS",
     "make_stepper",
     "address",
+    "CALLS3",
+    "EARLY_RETURN",
 ]
 
 N_KINDS = 3
@@ -52,6 +61,22 @@ CALLS = [
     "fmi2GetInteger",
     "fmi2GetBoolean",
 ]
+CALLS3 = [
+    "fmi3SetFloat64",
+    "fmi3SetInt32",
+    "fmi3SetBoolean",
+    "fmi3DoStep",
+    "fmi3GetFloat64",
+    "fmi3GetInt32",
+    "fmi3GetBoolean",
+]
+_CALL_EARLY_RETURN = 7  # the C kernel's fail_call when an FMI 3 doStep returned early
+# The Python stepper's status for an FMI 3 doStep that returned early (not an FMI status).
+EARLY_RETURN = 100
+_EARLY_REASON = (
+    "fmi3DoStep returned early (earlyReturn = true), which the orchestrator does not allow "
+    "(instantiated with earlyReturnAllowed = false)"
+)
 _K3 = c_longlong * N_KINDS
 _P3 = c_void_p * N_KINDS
 
@@ -74,6 +99,11 @@ class _Unit(Structure):
         ("get_n", _K3),
         ("get_offset", _K3),
         ("call_seconds", c_double),
+        # -- FMI 3.0 units (issue 14, engineer A): see unit_t in _stepper.c --
+        ("fmi_major", c_longlong),
+        ("get_values", _K3),
+        ("set_bytes", c_void_p),
+        ("get_bytes", c_void_p),
     ]
 
 
@@ -104,6 +134,8 @@ class Failure:
     unit: str
     call: str
     status: int
+    fmi_major: int = 2  # the unit's FMI version, which names the status
+    reason: str | None = None  # instead of the status's name (an FMI 3 early return)
 
 
 @dataclass
@@ -144,6 +176,13 @@ class _UnitIO:
     in_vr: list[np.ndarray]
     out_vr: list[np.ndarray]
     out_offset: list[int]
+    out_values: list[int]  # per kind: values the get fills (an FMI 3 array has several)
+    in_bytes: np.ndarray  # FMI 3: the Boolean inputs as fmi3Boolean (one byte each)
+    out_bytes: np.ndarray  # FMI 3: the Boolean outputs as fmi3Boolean
+
+    @property
+    def calls(self) -> list[str]:
+        return CALLS3 if self.layout.unit.fmi_major == 3 else CALLS
 
 
 def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
@@ -160,8 +199,23 @@ def _unit_io(lay: UnitLayout, step_every: int) -> _UnitIO:
     in_last = [b.copy() for b in in_bufs]
     out_vr = [lay.real_out_vr, lay.int_out_vr, lay.bool_out_vr]
     out_offset = [lay.real_out.start, lay.int_out.start, lay.bool_out.start]
+    out_values = [sl.stop - sl.start for sl in (lay.real_out, lay.int_out, lay.bool_out)]
+    fmi3 = lay.unit.fmi_major == 3
+    in_bytes = np.zeros(len(lay.bool_in_vr) if fmi3 else 0, dtype=np.bool_)
+    out_bytes = np.zeros(out_values[2] if fmi3 else 0, dtype=np.bool_)
     return _UnitIO(
-        lay.unit.name, lay, step_every, in_bufs, in_last, in_src, in_vr, out_vr, out_offset
+        lay.unit.name,
+        lay,
+        step_every,
+        in_bufs,
+        in_last,
+        in_src,
+        in_vr,
+        out_vr,
+        out_offset,
+        out_values,
+        in_bytes,
+        out_bytes,
     )
 
 
@@ -227,6 +281,10 @@ class CStepper(Stepper):
                 cu.get_vr[k] = address(io.out_vr[k]) if len(io.out_vr[k]) else None
                 cu.get_n[k] = len(io.out_vr[k])
                 cu.get_offset[k] = io.out_offset[k]
+                cu.get_values[k] = io.out_values[k]
+            cu.fmi_major = u.fmi_major
+            cu.set_bytes = address(io.in_bytes) if len(io.in_bytes) else None
+            cu.get_bytes = address(io.out_bytes) if len(io.out_bytes) else None
         self._units = units  # the C side holds only pointers: keep everything alive here
         s = _System()
         s.n_units = len(self.io)
@@ -254,7 +312,12 @@ class CStepper(Stepper):
         done = _stepper.run_block(self._address, first_step, steps, row0)
         s = self._system
         if s.fail_unit >= 0:
-            failure = Failure(self.io[s.fail_unit].name, CALLS[s.fail_call], int(s.fail_status))
+            io = self.io[s.fail_unit]
+            major = io.layout.unit.fmi_major
+            if s.fail_call == _CALL_EARLY_RETURN:
+                failure = Failure(io.name, "fmi3DoStep", int(s.fail_status), 3, _EARLY_REASON)
+            else:
+                failure = Failure(io.name, io.calls[s.fail_call], int(s.fail_status), major)
             return BlockResult(done, failure)
         ended = self.io[s.ended_unit].name if s.ended_unit >= 0 else None
         return BlockResult(done, None, ended, bool(s.stopped))
@@ -275,8 +338,12 @@ class PythonStepper(Stepper):
         int_mv = _view(self.ints) if len(self.ints) else None
         for io in self.io:
             u = io.layout.unit
+            calls = io.calls
             setters = [u.set_real_fn, u.set_int_fn, u.set_bool_fn]
             getters = [u.get_real_fn, u.get_int_fn, u.get_bool_fn]
+            if u.fmi_major == 3:
+                setters = [_set3(io, k, setters[k]) for k in range(N_KINDS)]
+                getters = [_get3(io, k, getters[k], self.ints) for k in range(N_KINDS)]
             pre = []
             for k in range(N_KINDS):
                 if len(io.in_vr[k]):
@@ -288,7 +355,7 @@ class PythonStepper(Stepper):
                             address(io.in_vr[k]),
                             len(io.in_vr[k]),
                             address(io.in_bufs[k]),
-                            CALLS[k],
+                            calls[k],
                             _view(io.in_bufs[k]).cast("B"),
                             _view(io.in_last[k]).cast("B"),
                             _view(io.in_bufs[k]),
@@ -307,11 +374,12 @@ class PythonStepper(Stepper):
                             address(io.out_vr[k]),
                             len(io.out_vr[k]),
                             address(base, io.out_offset[k]),
-                            CALLS[4 + k],
+                            calls[4 + k],
                         )
                     )
+            do_step = _do_step3(u) if u.fmi_major == 3 else u.do_step_fn
             self._prepared.append(
-                (io.name, u.component, io.step_every, pre, primed, u.do_step_fn, post, u)
+                (io.name, u.component, io.step_every, pre, primed, do_step, post, u)
             )
 
     def run(
@@ -341,24 +409,24 @@ class PythonStepper(Stepper):
                 for i, (fn, vr, cnt, buf, call, new, last, dst, src, pairs) in enumerate(pre):
                     for j, s in pairs:
                         dst[j] = src[s]
-                    if clamp is not None and i == 0 and call == "fmi2SetReal":
+                    if clamp is not None and i == 0 and call in _SET_REAL:
                         clamp(ui, self.io[ui].in_bufs[0], t)
                     if primed[i] and new == last:
                         continue
                     st = fn(comp, vr, cnt, buf)
                     if st > fmi2Warning:
-                        return BlockResult(r, Failure(name, call, st))
+                        return BlockResult(r, self._failure(ui, call, st))
                     last[:] = new
                     primed[i] = True
                 st = do_step(comp, t, h * every, 1)
                 if st > fmi2Warning:
                     if st != fmi2Discard or not unit.wants_to_terminate():
-                        return BlockResult(r, Failure(name, "fmi2DoStep", st))
+                        return BlockResult(r, self._failure(ui, self.io[ui].calls[3], st))
                     ended = ended or name  # finish this step for everyone, then stop
                 for fn, vr, cnt, buf, call in post:
                     st = fn(comp, vr, cnt, buf)
                     if st > fmi2Warning:
-                        return BlockResult(r, Failure(name, call, st))
+                        return BlockResult(r, self._failure(ui, call, st))
             block[row, :n_real] = real
             if has_ints:
                 block[row, n_real:] = ints
@@ -367,6 +435,73 @@ class PythonStepper(Stepper):
             if stop[0]:
                 return BlockResult(r + 1, stopped=True)
         return BlockResult(steps)
+
+    def _failure(self, ui: int, call: str, status: int) -> Failure:
+        io = self.io[ui]
+        if status == EARLY_RETURN:
+            return Failure(io.name, call, 0, 3, _EARLY_REASON)
+        return Failure(io.name, call, status, io.layout.unit.fmi_major)
+
+
+_SET_REAL = ("fmi2SetReal", "fmi3SetFloat64")
+
+
+# The Python stepper's FMI 3 calls in the FMI 2 forms its loop makes (function pointers called
+# with integer addresses; the closures allocate nothing but their call frames).
+def _set3(io: _UnitIO, k: int, fn: Any) -> Any:
+    """fmi3SetX(instance, vr, nvr, values, nValues) as set(instance, vr, nvr, values); the
+    Booleans converted into the unit's byte buffer first."""
+    if k != 2:
+        return lambda comp, vr, cnt, buf: fn(comp, vr, cnt, buf, cnt)
+    ints, as_bytes = io.in_bufs[2], io.in_bytes
+    at = address(as_bytes) if len(as_bytes) else 0
+
+    def set_bool(comp: int, vr: int, cnt: int, buf: int) -> int:
+        np.not_equal(ints, 0, out=as_bytes)
+        return int(fn(comp, vr, cnt, at, cnt))
+
+    return set_bool
+
+
+def _get3(io: _UnitIO, k: int, fn: Any, ints: np.ndarray) -> Any:
+    """fmi3GetX as get(instance, vr, nvr, values): ``out_values[k]`` values (arrays have more
+    than their references); the Booleans through the unit's byte buffer into the int buffer."""
+    n = io.out_values[k]
+    if k != 2:
+        return lambda comp, vr, cnt, buf: fn(comp, vr, cnt, buf, n)
+    as_bytes = io.out_bytes
+    at = address(as_bytes) if len(as_bytes) else 0
+    dst = ints[io.out_offset[2] : io.out_offset[2] + n]  # a view, made once
+
+    def get_bool(comp: int, vr: int, cnt: int, buf: int) -> int:
+        st = int(fn(comp, vr, cnt, at, n))
+        np.copyto(dst, as_bytes)
+        return st
+
+    return get_bool
+
+
+def _do_step3(unit: Any) -> Any:
+    """fmi3DoStep as doStep(instance, t, h, noSetFMUStatePriorToCurrentPoint) -> status, its
+    results in ``unit.step_flags`` (eventHandlingNeeded, terminateSimulation, earlyReturn) and
+    ``unit.last_successful_time``. terminateSimulation (with OK, Warning or Discard) returns
+    fmi2Discard, which the loop then reads as the FMU ending the run (``wants_to_terminate``);
+    earlyReturn returns :data:`EARLY_RETURN`; eventHandlingNeeded is ignored (docs/fmi3.md)."""
+    fn, flags = unit.do_step_fn, unit.step_flags
+    at = address(flags)
+    last = address(unit.last_successful_time)
+    flag = _view(flags)
+
+    def do_step(comp: int, t: float, h: float, no_prior: int) -> int:
+        st = int(fn(comp, t, h, True, at, at + 1, at + 2, last))
+        if st <= fmi2Warning and flag[2]:
+            return EARLY_RETURN
+        if st <= fmi2Discard and flag[1]:
+            return fmi2Discard
+        flag[1] = False  # Discard without terminateSimulation: a failure, not an end
+        return st
+
+    return do_step
 
 
 def make_stepper(*args: Any, kernel: str = "auto", **kwargs: Any) -> Stepper:

@@ -10,7 +10,9 @@ prints the order and those delayed connections.
 All numeric outputs of all units live in two flat buffers, one float64 (Real) and one int32
 (Integer and Boolean; String outputs are not stepped: docs/results.md); each unit's outputs are
 a contiguous slice of them, which is where ``fmi2GetReal`` writes directly. A unit's inputs are
-gathered from those buffers by index.
+gathered from those buffers by index. FMI 3 units fill the same kinds (Float64 the Real one,
+Int32 and Boolean the int one; an array output one slot per element, ``y[1]`` ..); their other
+types are not stepped (fmi/unit.py ``unsupported``, docs/fmi3.md).
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from fmpy.model_description import ModelVariable
 
-from orchestrator.fmi.unit import Unit
+from orchestrator.fmi.unit import Unit, element_names, kind_of, unsupported
 from orchestrator.scenario.model import Connection, Scenario
 
-__all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
+__all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping", "stepped_outputs"]
 
 
 def step_order(names: list[str], edges: list[tuple[str, str]]) -> list[str]:
@@ -138,6 +141,19 @@ def _i64(values: list[int]) -> np.ndarray:
     return np.array(values, dtype=np.intp)
 
 
+def stepped_outputs(unit: Unit, kind: str) -> list[ModelVariable]:
+    """The unit's outputs of ``kind`` (Real, Integer, Boolean) the loop reads, in model order:
+    every one but those of FMI 3 types it does not step."""
+    version = unit.md.fmiVersion
+    return [
+        v
+        for v in unit.md.modelVariables
+        if v.causality == "output"
+        and kind_of(v) == kind
+        and unsupported(v, version, "loop") is None
+    ]
+
+
 def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     """Lay out buffers for checked scenario and units (check.py guarantees names are valid)."""
     order, delayed = stepping(scenario)
@@ -147,19 +163,13 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
     outs: dict[str, tuple[list[int], slice, list[int], slice, list[int], slice]] = {}
     for name in order:
         u = units[name]
-        reals = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Real"]
-        ints = [
-            v
-            for v in u.md.modelVariables
-            if v.causality == "output" and v.type in ("Integer", "Enumeration")
-        ]
-        bools = [v for v in u.md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+        reals, ints, bools = (stepped_outputs(u, kind) for kind in ("Real", "Integer", "Boolean"))
         r0 = len(real_names)
-        real_names += [f"{name}.{v.name}" for v in reals]
+        real_names += [f"{name}.{e}" for v in reals for e in element_names(v)]
         i0 = len(int_names)
-        int_names += [f"{name}.{v.name}" for v in ints]
+        int_names += [f"{name}.{e}" for v in ints for e in element_names(v)]
         b0 = len(int_names)
-        int_names += [f"{name}.{v.name}" for v in bools]
+        int_names += [f"{name}.{e}" for v in bools for e in element_names(v)]
         outs[name] = (
             [v.valueReference for v in reals],
             slice(r0, len(real_names)),
@@ -179,7 +189,7 @@ def plan_system(scenario: Scenario, units: dict[str, Unit]) -> Plan:
             if c.dst.unit != name:
                 continue
             var = u.variables[c.dst.var]
-            kind = "Integer" if var.type == "Enumeration" else var.type
+            kind = kind_of(var)
             src = str(c.src)
             idx = real_index[src] if kind == "Real" else int_index[src]
             inputs[kind].append((var.valueReference, idx))

@@ -22,9 +22,10 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from fmpy.model_description import ModelDescription
+from fmpy.model_description import ModelDescription, ModelVariable
 
 from benchphysics.cycles import is_cycle_file
+from orchestrator.fmi.unit import kind_of, unsupported
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.model import Scenario
 from orchestrator.scenario.ssp import DYNOBED, EXTRAS, SSC, SSD, SSV, qname
@@ -57,10 +58,21 @@ def _component(parent: ET.Element, unit: str, source: str, md: ModelDescription,
     comp = ET.SubElement(parent, qname(SSD, "Component"), name=unit, type=FMU_TYPE, source=source)
     conns = ET.SubElement(comp, qname(SSD, "Connectors"))
     for v in md.modelVariables:
-        if v.type == "String":
-            continue
+        if kind_of(v) == "String" or unsupported(v, md.fmiVersion, "loop"):
+            continue  # not connectable (FMI 3: a type the loop does not step, docs/fmi3.md)
         if v.causality == "output" or (v.causality == "input" and v.name in fed):
-            _connector(conns, v.name, v.causality, v.type)
+            _connector(conns, v.name, v.causality, _ssp_type(v))
+
+
+def _ssp_type(v: ModelVariable) -> str:
+    """SSP 1.0's type of a variable (Real, Integer, Boolean, String, Enumeration): an FMI 3
+    Float32/64 is a Real, an FMI 3 integer type an Integer (docs/fmi3.md)."""
+    if v.type == "Enumeration":
+        return "Enumeration"
+    kind = kind_of(v)
+    if kind.startswith("Float"):
+        return "Real"
+    return "Integer" if "Int" in kind else kind
 
 
 def _ssv_value(param: ET.Element, value: Any, fmi_type: str) -> None:
@@ -87,7 +99,7 @@ def _parameter_set(prep: Prepared, cycle_value: str | None) -> bytes:
     for name, value in values.items():
         unit, var = name.split(".", 1)
         mv = next(v for v in prep.descriptions[unit].modelVariables if v.name == var)
-        _ssv_value(ET.SubElement(params, qname(SSV, "Parameter"), name=name), value, mv.type)
+        _ssv_value(ET.SubElement(params, qname(SSV, "Parameter"), name=name), value, _ssp_type(mv))
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 

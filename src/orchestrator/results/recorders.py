@@ -4,9 +4,11 @@ Names, units and descriptions of the recorded signals come from the FMUs' model 
 one place they are defined; the MDF header also carries every parameter each unit ran with.
 
 String outputs are not recorded: the master's block holds numbers only (reading strings would
-take an ``fmi2GetString`` per unit per recorded row in the stepping loop). A run that records
-``outputs`` names the ones it leaves out in a warning at its start and in ``summary.json``
-(``results.not_recorded``); listing one in ``record.variables`` is a scenario error.
+take an ``fmi2GetString`` per unit per recorded row in the stepping loop). Nor are the outputs
+of FMI 3 types the loop does not step (Float32, Int8 .. UInt64, Enumeration, Binary, Clock:
+docs/fmi3.md). A run that records ``outputs`` names the ones it leaves out in a warning at its
+start and in ``summary.json`` (``results.not_recorded``); listing one in ``record.variables`` is
+a scenario error.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from orchestrator.cosim.system import Plan
-from orchestrator.fmi.unit import Unit, unit_of
+from orchestrator.fmi.unit import Unit, kind_of, unit_of, unsupported
 from orchestrator.observers.metrics import compute_metrics
 from orchestrator.results.csvfile import CsvRecorder
 from orchestrator.results.mdf import (
@@ -80,7 +82,7 @@ def _channels(names: list[str], plan: Plan, units: dict[str, Unit]) -> list[MdfC
     for n in names:
         var = _variable(units, n)
         out.append(
-            MdfChannel(n, plan.column(n), unit_of(var) or "", var.description or "", var.type)
+            MdfChannel(n, plan.column(n), unit_of(var) or "", var.description or "", kind_of(var))
         )
     return out
 
@@ -130,14 +132,16 @@ def _record_columns(scenario: Scenario, plan: Plan) -> list[str]:
 def unrecorded_outputs(
     scenario: Scenario, descriptions: Mapping[str, ModelDescription]
 ) -> list[str]:
-    """The outputs ``record.variables: outputs`` leaves out: every String output, ``unit.var``."""
+    """The outputs ``record.variables: outputs`` leaves out, ``unit.var``: every String output
+    and every FMI 3 output of a type the loop does not step."""
     if scenario.record.variables != "outputs":
         return []  # an explicit list holds numeric outputs only (check.py refuses the others)
     return [
         f"{name}.{v.name}"
         for name, md in descriptions.items()
         for v in md.modelVariables
-        if v.causality == "output" and v.type == "String"
+        if v.causality == "output"
+        and (kind_of(v) == "String" or unsupported(v, md.fmiVersion, "loop") is not None)
     ]
 
 
@@ -153,7 +157,9 @@ def open_recorders(
     left_out = unrecorded_outputs(scenario, {n: u.md for n, u in units.items()})
     if left_out:
         logger.warning(
-            "not recorded (String outputs; the results hold numbers only): %s", ", ".join(left_out)
+            "not recorded (String outputs, FMI 3 outputs of types the loop does not step; the "
+            "results hold numbers only): %s",
+            ", ".join(left_out),
         )
     k = int(round(scenario.record.interval / scenario.step))
     recorders: list[Recorder] = []
@@ -186,7 +192,7 @@ def open_recorders(
     if "csv" in scenario.record.formats:
         variables = [_variable(units, c) for c in cols]
         col_units = [unit_of(v) for v in variables]
-        types = [v.type for v in variables]
+        types = [kind_of(v) for v in variables]
         recorders.append(
             CsvRecorder(out / CSV_NAME, cols, col_units, [plan.column(c) for c in cols], types, k)
         )

@@ -13,12 +13,16 @@ from fmpy.model_description import ModelDescription, ModelVariable
 
 from orchestrator.errors import InputError, Problem, did_you_mean
 from orchestrator.fmi.unit import (
+    FMI_VERSIONS,
     ModuleFiles,
     bundled_modules,
+    element_names,
     host_module,
+    kind_of,
     load_description,
     missing_binary,
     unit_of,
+    unsupported,
     variables_of,
 )
 from orchestrator.scenario.contract import check_contract, load_contract
@@ -43,8 +47,8 @@ def load_descriptions(
         path = scenario.fmu_path(name)
         message = _unusable(path)
         version = fmi_version(path) if message is None else None
-        if version is not None and version != "2.0":
-            message = f"FMI {version} FMU; FMI 2.0 is required"
+        if version is not None and version not in FMI_VERSIONS:
+            message = _NOT_A_VERSION.format(version)
         md = None
         if message is None:
             try:
@@ -52,7 +56,7 @@ def load_descriptions(
             except InputError as e:
                 message = str(e)
         if md is not None:
-            message = _not_fmi2_cs(path, md) or _module_clash(path, modules)
+            message = _not_runnable(path, md) or _module_clash(path, modules)
         if message is not None:
             problems.append(src.problem(key, message))
         elif md is not None:
@@ -82,11 +86,23 @@ def fmi_version(path: Path) -> str | None:
     return None
 
 
-def _not_fmi2_cs(path: Path, md: ModelDescription) -> str | None:
-    if md.fmiVersion != "2.0":
-        return f"FMI {md.fmiVersion} FMU; FMI 2.0 is required"
+_NOT_A_VERSION = "FMI {} FMU; FMI 2.0 or 3.0 is required"
+
+
+def _not_runnable(path: Path, md: ModelDescription) -> str | None:
+    """Why the orchestrator cannot run the FMU at all: its FMI version, no co-simulation, an
+    FMI 3 FMU with clocks (they need event mode: docs/fmi3.md), no binary for this platform."""
+    if md.fmiVersion not in FMI_VERSIONS:
+        return _NOT_A_VERSION.format(md.fmiVersion)
     if md.coSimulation is None:
-        return "FMU does not support co-simulation (it is model exchange only)"
+        other = "scheduled execution" if md.scheduledExecution else "model exchange"
+        return f"FMU does not support co-simulation (it is {other} only)"
+    clocked = [v.name for v in md.modelVariables if v.type == "Clock" or v.clocks]
+    if clocked:
+        return (
+            f"FMI 3.0 FMU with clocks ({', '.join(clocked[:3])}{' ...' if len(clocked) > 3 else ''}"
+            "): clocks need event mode, which the orchestrator does not use"
+        )
     return missing_binary(path, md)
 
 
@@ -120,25 +136,46 @@ def _module_clash(path: Path, seen: dict[str, tuple[str, ModuleFiles]]) -> str |
     return "; ".join(clashes) or None
 
 
+# The value ranges of the FMI 3 integer types (set at setup only; the loop steps Int32).
+_INT_RANGES = {
+    "Int8": (-(2**7), 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-(2**15), 2**15 - 1),
+    "UInt16": (0, 2**16 - 1), "Int32": (-(2**31), 2**31 - 1), "UInt32": (0, 2**32 - 1),
+    "Int64": (-(2**63), 2**63 - 1), "UInt64": (0, 2**64 - 1),
+}  # fmt: skip
+
+
 def _type_ok(var: ModelVariable, value: Any) -> str | None:
-    t = var.type
+    t = kind_of(var)
+    if t == "Float32":
+        t = "Real"  # any double: fmi3SetFloat32 gets it rounded to single precision
+    elif t == "Integer":
+        t = "Int32"  # FMI 2 Integer, Enumeration; FMI 3 Int32 (and Enumeration, set as Int64)
+    if t in _INT_RANGES:
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"expects an integer, got {value!r}"
+        lo, hi = _INT_RANGES[t]
+        if not lo <= value <= hi:
+            return f"{value} is outside the range of {t} [{lo}, {hi}]"
+        return _range_ok(var, float(value))
     if t == "Real":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"expects a number (Real), got {value!r}"
         if not math.isfinite(float(value)):
             return f"expects a finite number, got {value!r}"
-    elif t in ("Integer", "Enumeration"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            return f"expects an integer, got {value!r}"
     elif t == "Boolean":
         if not isinstance(value, bool):
             return f"expects true or false, got {value!r}"
     elif t == "String":
         if not isinstance(value, str):
             return f"expects a string, got {value!r}"
-    if t in ("Real", "Integer", "Enumeration"):
+    if t == "Real":
+        if var.type == "Float32" and abs(float(value)) > _FLOAT32_MAX:
+            return f"{value!r} is outside the range of Float32"
         return _range_ok(var, float(value))
     return None
+
+
+_FLOAT32_MAX = 3.4028234663852886e38
 
 
 def _range_ok(var: ModelVariable, value: float) -> str | None:
@@ -205,10 +242,12 @@ class _Checker:
         key: tuple[Any, ...],
         causality: str | None = None,
         brief: bool = False,
+        loop: bool = True,
     ) -> ModelVariable | None:
         """The variable ``sig`` names; None, with a problem at ``key``, if there is no such unit
-        or variable. ``brief``: the messages of the limits section (no unit list, no model name,
-        no suggestion)."""
+        or variable, or (``loop``: a signal of every step, connected, recorded, compared) it is
+        one the loop does not step (an FMI 3 type or use: docs/fmi3.md). ``brief``: the
+        messages of the limits section (no unit list, no model name, no suggestion)."""
         if sig.unit not in self.s.fmus:
             units = ", ".join(self.s.fmus)
             more = "" if brief else f" (units: {units}){did_you_mean(sig.unit, self.s.fmus)}"
@@ -216,7 +255,13 @@ class _Checker:
             return None
         md = self.md.get(sig.unit)
         label = sig.unit if brief or md is None else f"{sig.unit} ({md.modelName})"
-        return self.variable(sig.unit, sig.var, key, causality, label, hint=not brief)
+        var = self.variable(sig.unit, sig.var, key, causality, label, hint=not brief)
+        if var is not None and md is not None and loop:
+            problem = _loop_problem(var, sig.var, md.fmiVersion)
+            if problem:
+                self.add(key, f"{sig.unit} ({md.modelName}): {problem}")
+                return None
+        return var
 
     def variable(
         self,
@@ -259,7 +304,10 @@ class _Checker:
                     var = self.variable(name, pname, key)
                     if var is None:
                         continue
-                    if var.causality != causality:
+                    problem = unsupported(var, self.md[name].fmiVersion, "value")
+                    if problem:
+                        self.add(key, f"{name} ({self.md[name].modelName}): {pname} is {problem}")
+                    elif var.causality != causality:
                         self.add(key, f"{pname} is {_a(var.causality)}, not {_a(causality)}")
                     elif msg := _type_ok(var, value):
                         self.add(key, msg)
@@ -287,8 +335,7 @@ class _Checker:
     def _compatible(
         self, key: tuple[Any, ...], sa: Signal, a: ModelVariable, sb: Signal, b: ModelVariable
     ) -> None:
-        ta = "Integer" if a.type == "Enumeration" else a.type
-        tb = "Integer" if b.type == "Enumeration" else b.type
+        ta, tb = kind_of(a), kind_of(b)
         if ta != tb:
             self.add(key, f"type mismatch: {sa} is {a.type}, {sb} is {b.type}")
         elif ta == "String":
@@ -303,9 +350,12 @@ class _Checker:
         for name, spec in self.s.fmus.items():
             if name not in self.md or self.pruned(("fmus", name, "start")):
                 continue
+            version = self.md[name].fmiVersion
             for var in self.md[name].modelVariables:
                 if var.causality != "input":
                     continue
+                if unsupported(var, version, "loop"):
+                    continue  # cannot be connected: held at its start value (docs/fmi3.md)
                 signal = f"{name}.{var.name}"
                 if signal in fed and var.name in spec.start:
                     self.add(
@@ -325,7 +375,7 @@ class _Checker:
         s = self.s
         if s.cycle is not None and not self.pruned(("cycle_parameter",)):
             key: tuple[Any, ...] = ("cycle_parameter",)
-            var = self.lookup(s.cycle_parameter, key)
+            var = self.lookup(s.cycle_parameter, key, loop=False)
             if var is not None and not (var.type == "String" and var.causality == "parameter"):
                 self.add(key, f"{s.cycle_parameter} must be a String parameter")
         any_type = ("Real", "Integer", "Enumeration", "Boolean")
@@ -348,7 +398,7 @@ class _Checker:
             return
         if var.causality != "output":
             self.add(key, f"{sig} is {_a(var.causality)}; only outputs are recorded and compared")
-        elif var.type not in types:
+        elif kind_of(var) not in types:
             self.add(key, f"{sig} is a {var.type} output; expected {' or '.join(types)}")
 
     def timing(self, cycle_duration: float | None) -> None:
@@ -385,6 +435,21 @@ class _Checker:
                 ("record", "interval"),
                 f"{s.record.interval} s is not a whole number of steps of {s.step} s",
             )
+
+
+def _loop_problem(var: ModelVariable, name: str, version: str) -> str | None:
+    """Why the value ``name`` (a variable, or an element of an FMI 3 array) is not one the loop
+    steps, or None."""
+    problem = unsupported(var, version, "loop")
+    if problem:
+        return f"{var.name} is {problem}"
+    if var.shape and name == var.name:
+        names = element_names(var)
+        return (
+            f"{var.name} is an array of {len(names)} values: name one of its elements, "
+            f"{names[0]} .. {names[-1]}"
+        )
+    return None
 
 
 def _a(word: str) -> str:

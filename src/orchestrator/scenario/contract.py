@@ -15,7 +15,7 @@ import yaml
 from fmpy.model_description import ModelDescription
 
 from orchestrator.errors import InputError
-from orchestrator.fmi.unit import unit_of, variables_of
+from orchestrator.fmi.unit import kind_of, unit_of, unsupported, variables_of
 
 __all__ = ["Contract", "ContractVariable", "load_contract", "contract_names", "check_contract"]
 
@@ -33,7 +33,7 @@ class ContractVariable:
 class Contract:
     name: str
     description: str
-    fmi_version: str
+    fmi_versions: tuple[str, ...]  # an FMU of any of these fills the slot
     interface: str
     variables: tuple[ContractVariable, ...]
 
@@ -52,7 +52,7 @@ def load_contract(name: str) -> Contract:
     return Contract(
         name=data["name"],
         description=data["description"],
-        fmi_version=str(data["fmi_version"]),
+        fmi_versions=tuple(str(v) for v in data["fmi_versions"]),
         interface=data["interface"],
         variables=tuple(ContractVariable(**v) for v in data["variables"]),
     )
@@ -61,10 +61,10 @@ def load_contract(name: str) -> Contract:
 def check_contract(contract: Contract, md: ModelDescription) -> list[str]:
     """What the FMU lacks or has wrong against the contract, one readable line each."""
     model = md.modelName
-    if md.fmiVersion != contract.fmi_version:
+    if md.fmiVersion not in contract.fmi_versions:
         return [
             f"{model} is FMI {md.fmiVersion}; the {contract.name} contract needs FMI "
-            f"{contract.fmi_version}"
+            f"{' or '.join(contract.fmi_versions)}"
         ]
     if contract.interface == "CoSimulation" and md.coSimulation is None:
         return [f"{model} does not support co-simulation; the {contract.name} contract needs it"]
@@ -79,8 +79,10 @@ def check_contract(contract: Contract, md: ModelDescription) -> list[str]:
         wrong = []
         if var.causality != cv.causality:
             wrong.append(f"causality {var.causality} (needs {cv.causality})")
-        if var.type != cv.type:
+        if kind_of(var) != cv.type:  # FMI 3 Float64 is a Real, Int32 an Integer
             wrong.append(f"type {var.type} (needs {cv.type})")
+        elif problem := unsupported(var, md.fmiVersion, "loop"):
+            wrong.append(f"a variable that {problem}")
         unit = unit_of(var)
         if unit != cv.unit:
             wrong.append(f"unit {unit or 'none declared'} (needs {cv.unit})")
@@ -96,7 +98,7 @@ def contract_markdown(contract: Contract) -> str:
         "",
         contract.description,
         "",
-        f"FMI {contract.fmi_version}, {contract.interface}.",
+        f"FMI {' or '.join(contract.fmi_versions)}, {contract.interface}.",
         "",
         "| name | causality | type | unit | meaning |",
         "|---|---|---|---|---|",

@@ -8,6 +8,7 @@ from typing import Any
 from fmpy.model_description import ModelVariable
 
 from orchestrator.errors import Problem
+from orchestrator.fmi.unit import kind_of
 from orchestrator.scenario.model import Scenario, Signal
 
 __all__ = ["check_limits"]
@@ -29,13 +30,13 @@ def check_limits(
             v = lookup(sig, key)
             if v is None:
                 continue
-            if v.type != "Real" or v.causality not in ("input", "output"):
+            if kind_of(v) != "Real" or v.causality not in ("input", "output"):
                 problems.append(src.problem(key, f"{sig} must be a Real input or output"))
             elif v.causality == "input" and str(sig) not in fed:
                 problems.append(src.problem(key, f"{sig} is an input no connection feeds"))
     for i, sig in enumerate(scenario.limits.faults):
         fkey = ("limits", "faults", i)
         v = lookup(sig, fkey)
-        if v is not None and (v.type != "Boolean" or v.causality != "output"):
+        if v is not None and (kind_of(v) != "Boolean" or v.causality != "output"):
             problems.append(src.problem(fkey, f"{sig} must be a Boolean output"))
     return problems

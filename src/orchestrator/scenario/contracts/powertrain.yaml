@@ -3,8 +3,9 @@
 # speed it holds, and takes the shaft torque. docs/contract.md is checked against this file.
 name: powertrain
 description: >-
-  A powertrain on the dyno shaft, driven by the pedals: FMI 2.0 co-simulation, fixed 1 ms steps.
-fmi_version: "2.0"
+  A powertrain on the dyno shaft, driven by the pedals: FMI 2.0 or 3.0 co-simulation, fixed 1 ms
+  steps (in FMI 3 a Real is a Float64).
+fmi_versions: ["2.0", "3.0"]
 interface: CoSimulation
 variables:
   - name: accel_pedal
