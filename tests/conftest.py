@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -104,6 +105,56 @@ def nedc_scenario(tmp_path: Path, fmu_dir: Path) -> Path:
 
 
 FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def build_c_fmu(source: Path, description: Path, name: str, dest: Path, fmi: int) -> Path:
+    """Build an FMU written in C, as the Makefile does CEvPowertrain and CEvPowertrain3: the
+    machine's C compiler against the FMI headers fmpy ships (``c/`` on the include path for
+    c/fmi3_stubs.h), the binary under binaries/linux64 (FMI 2) or binaries/x86_64-linux
+    (FMI 3). Skips the test without a compiler."""
+    import fmpy
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler to build the C FMUs")
+    headers = Path(fmpy.__file__).parent / "c-code"
+    tree = dest / f"build-{name}"
+    binaries = tree / "binaries" / ("x86_64-linux" if fmi == 3 else "linux64")
+    binaries.mkdir(parents=True, exist_ok=True)
+    subprocess.run(
+        [cc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-Wall", "-Wextra",
+         "-Werror", f"-I{headers}", f"-I{ROOT / 'c'}", "-o", str(binaries / f"{name}.so"),
+         str(source), "-lm"],
+        check=True,
+    )  # fmt: skip
+    fmu = dest / f"{name}.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(description, "modelDescription.xml")
+        z.write(binaries / f"{name}.so", f"{binaries.relative_to(tree)}/{name}.so")
+        z.write(source, f"sources/{source.name}")
+    return fmu
+
+
+def c_fmu(name: str, dest: Path) -> Path:
+    """fmus/NAME.fmu when `make fmus` built it, else NAME built from c/ into ``dest``."""
+    built = ROOT / "fmus" / f"{name}.fmu"
+    if built.is_file():
+        return built
+    folder, fmi = {"CEvPowertrain": ("ev_powertrain", 2), "CEvPowertrain3": ("ev_powertrain3", 3)}[
+        name
+    ]
+    src = ROOT / "c" / folder
+    return build_c_fmu(src / f"{folder}.c", src / "modelDescription.xml", name, dest, fmi)
+
+
+@pytest.fixture(scope="session")
+def fmi3_fixture(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Fmi3Fixture (tests/fixtures/fmi3_fixture), built once per session."""
+    src = FIXTURES / "fmi3_fixture"
+    dest = tmp_path_factory.mktemp("fmi3_fixture")
+    return build_c_fmu(
+        src / "fmi3_fixture.c", src / "modelDescription.xml", "Fmi3Fixture", dest, fmi=3
+    )
 
 
 @pytest.fixture(scope="session")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import logging
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -61,18 +62,27 @@ def orchestrate(
     connections: list[str],
     stop: float,
     step: float,
-    start: dict[str, dict[str, float]] | None = None,
+    start: dict[str, dict[str, Any]] | None = None,
+    kernel: str = "auto",
+    parameters: dict[str, dict[str, Any]] | None = None,
 ) -> tuple[dict, np.ndarray, dict[str, np.ndarray]]:
     lines = [f"name: {name}", f"stop_time: {stop}", f"step: {step}"]
     lines += [f"record: {{interval: {step}, format: csv}}", "fmus:"]
     for u, p in units.items():
-        held = (start or {}).get(u)
-        lines.append(f"  {u}: {{fmu: {p}, start: {held}}}" if held else f"  {u}: {{fmu: {p}}}")
+        spec = {"fmu": str(p)}
+        if (start or {}).get(u):
+            spec["start"] = start[u]  # type: ignore[index]
+        if (parameters or {}).get(u):
+            spec["parameters"] = parameters[u]  # type: ignore[index]
+        flow = yaml.safe_dump(spec, default_flow_style=True, width=10_000).strip()
+        lines.append(f"  {u}: {flow}")  # safe_dump writes doubles that read back the same
     lines += ["connections:"] + [f"  - {c}" for c in connections] if connections else []
     path = tmp / f"{name}.yaml"
     path.write_text("\n".join(lines) + "\n")
     obs = Collect()
-    summary = run_scenario(load_scenario(path), tmp / name, quiet=True, observers=[obs])
+    summary = run_scenario(
+        load_scenario(path), tmp / name, quiet=True, observers=[obs], kernel=kernel
+    )
     times, block = obs.arrays()
     cols = summary_columns(summary, tmp / name)
     return summary, times, {c: block[:, i] for i, c in enumerate(cols)}

@@ -1,4 +1,4 @@
-"""Software dynamometer test bed: an FMI 2.0 co-simulation master on fmpy."""
+"""Software dynamometer test bed: an FMI 2.0 and 3.0 co-simulation master on fmpy."""
 
 import logging
 

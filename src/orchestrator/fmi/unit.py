@@ -239,9 +239,10 @@ def unsupported(var: ModelVariable, version: str, use: str) -> str | None:
         what = "set by a scenario" if use == "value" else "connected or recorded as inputs"
         return f"an array ({shape}): arrays are held at the FMU's start values, not {what}"
     if use == "loop" and t in _SETUP_ONLY:
+        article = "an" if t.startswith(("Int", "Enum")) else "a"
         return (
-            f"{'an' if t[0] in 'AEIOU' else 'a'} {t} variable (the orchestrator steps FMI 3 "
-            "Float64, Int32 and Boolean variables only; it sets the others at setup)"
+            f"{article} {t} variable (the orchestrator steps FMI 3 Float64, Int32 and Boolean "
+            "variables only; it sets the others at setup)"
         )
     return None
 
