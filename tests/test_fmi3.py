@@ -438,3 +438,33 @@ def test_c_powertrain3_is_refused_in_the_slot_by_its_names_not_its_version(
     assert "needs FMI" not in err
     for var in ("accel_pedal", "brake_pedal", "shaft_speed", "shaft_torque"):
         assert f"breaks the powertrain contract: missing '{var}'" in err
+
+
+@pytest.mark.thirdparty
+def test_a_scenario_with_fmi3_units_survives_export_ssp(tmp_path: Path, fmi3_fixture: Path) -> None:
+    """The FMI 2 + FMI 3 scenario exported as SSP and run from the archive: the same results
+    (the connectors name FMI 3 types by SSP's, an array output's elements one each)."""
+    from orchestrator.formats.ssp import export_ssp
+    from orchestrator.run.runner import prepare, run_scenario
+    from orchestrator.scenario.model import load_scenario
+
+    units = {
+        "dq2": reference_fmu("Dahlquist"),
+        "fix": fmi3_fixture,
+        "ft2": reference_fmu("Feedthrough"),
+    }
+    start = {"ft2": {"Float64_discrete_input": 0.5, "Enumeration_input": 1, "String_input": "2"}}
+    wiring = MIXED[:6] + ["fix.vec[2] -> ft2.Float64_discrete_input"]
+    start["ft2"].pop("Float64_discrete_input")
+    yaml_run, _, got = orchestrate(tmp_path, "mixed", units, wiring, 1.0, 0.1, start=start)
+    assert yaml_run["status"] == "ok", yaml_run.get("fault")
+    np.testing.assert_array_equal(got["ft2.Float64_discrete_output"], got["dq2.x"])
+    archive = export_ssp(load_scenario(tmp_path / "mixed.yaml"), tmp_path / "mixed.ssp")
+    with zipfile.ZipFile(archive) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert 'name="vec[2]" kind="output"' in ssd and "<ssc:Float64" not in ssd
+    ssp_run = run_scenario(prepare(archive), tmp_path / "from_ssp", quiet=True)
+    assert ssp_run["status"] == "ok", ssp_run.get("fault")
+    a = (tmp_path / "mixed" / "results.csv").read_text()
+    b = (tmp_path / "from_ssp" / "results.csv").read_text()
+    assert a == b

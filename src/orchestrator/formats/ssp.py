@@ -25,7 +25,7 @@ from typing import Any
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from benchphysics.cycles import is_cycle_file
-from orchestrator.fmi.unit import kind_of, unsupported
+from orchestrator.fmi.unit import element_names, kind_of, unsupported
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.model import Scenario
 from orchestrator.scenario.ssp import DYNOBED, EXTRAS, SSC, SSD, SSV, qname
@@ -49,9 +49,14 @@ def _fmu_names(scenario: Scenario) -> dict[str, str]:
     return names
 
 
-def _connector(parent: ET.Element, name: str, kind: str, fmi_type: str) -> None:
+def _connector(parent: ET.Element, name: str, kind: str, v: ModelVariable) -> None:
     c = ET.SubElement(parent, qname(SSD, "Connector"), name=name, kind=kind)
-    ET.SubElement(c, qname(SSC, "Enumeration" if fmi_type == "Enumeration" else fmi_type))
+    ssp_type = _ssp_type(v)
+    if ssp_type == "Enumeration":  # SSP requires the enumeration's name
+        declared = v.declaredType.name if v.declaredType is not None else None
+        ET.SubElement(c, qname(SSC, ssp_type), name=declared or v.name)
+    else:
+        ET.SubElement(c, qname(SSC, ssp_type))
 
 
 def _component(parent: ET.Element, unit: str, source: str, md: ModelDescription, fed: set) -> None:
@@ -61,7 +66,8 @@ def _component(parent: ET.Element, unit: str, source: str, md: ModelDescription,
         if kind_of(v) == "String" or unsupported(v, md.fmiVersion, "loop"):
             continue  # not connectable (FMI 3: a type the loop does not step, docs/fmi3.md)
         if v.causality == "output" or (v.causality == "input" and v.name in fed):
-            _connector(conns, v.name, v.causality, _ssp_type(v))
+            for name in element_names(v):  # an FMI 3 array output: a connector per element
+                _connector(conns, name, v.causality, v)
 
 
 def _ssp_type(v: ModelVariable) -> str:
