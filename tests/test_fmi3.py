@@ -194,6 +194,7 @@ def test_fmi2_and_fmi3_units_in_one_scenario(tmp_path: Path, fmi3_fixture: Path,
         (4, "terminated", 6, None),
         (5, "fault", 5, "fmi3Error"),
         (6, "ok", 10, None),  # eventHandlingNeeded without event mode: ignored
+        (7, "fault", 5, "terminateSimulation after the FMU logged an error"),
     ],
 )
 def test_the_ends_of_an_fmi3_do_step(
@@ -223,8 +224,8 @@ def test_the_ends_of_an_fmi3_do_step(
         assert fault["unit"] == "fix" and fault["call"] == "fmi3DoStep"
         assert fault["time_s"] == pytest.approx(0.5)
         assert fault["reason"].startswith(reason), fault
-    if mode == 5:
-        assert any("mode 5: fmi3Error" in line for line in fault["log"])
+    if mode in (5, 7):
+        assert any(f"mode {mode}: " in line for line in fault["log"])
 
 
 # -- what is refused ----------------------------------------------------------------------------

@@ -44,7 +44,7 @@ from orchestrator.cosim.stepper import (
 )
 from orchestrator.cosim.system import Plan
 from orchestrator.errors import RunFault, RunStatus
-from orchestrator.fmi.unit import FmuLog, status_name
+from orchestrator.fmi.unit import FmuLog, Unit, status_name
 
 __all__ = ["Master", "Observer", "StepOutcome", "end_status", "every_kth_row"]
 
@@ -238,6 +238,9 @@ class Master:
             # Discard with fmi2Terminated, but the unit logged an error on the way: that is a
             # failure (pythonfmu reports a model that refused its step this way), not a stop.
             failure = Failure(res.ended_by, "fmi2DoStep", fmi2Discard)
+            if self._unit(res.ended_by).fmi_major == 3:  # terminateSimulation, maybe with OK
+                reason = "terminateSimulation after the FMU logged an error"
+                failure = Failure(res.ended_by, "fmi3DoStep", fmi2Discard, 3, reason)
             done -= 1  # the step it failed in is not a good one
         if failure is None:
             return done, None, res.ended_by
@@ -278,8 +281,11 @@ class Master:
         """Output column ``col`` holds the non-finite ``value`` at time ``t``."""
         signal = self.plan.columns[col]
         unit = signal.split(".", 1)[0]
-        call = next(lay.unit.call("GetReal") for lay in self.plan.layouts if lay.unit.name == unit)
+        call = self._unit(unit).call("GetReal")
         return RunFault(unit, call, t, f"{signal} is {value}", self.log.of(unit))
+
+    def _unit(self, name: str) -> Unit:
+        return next(lay.unit for lay in self.plan.layouts if lay.unit.name == name)
 
     def _first_non_finite(self, rows: int) -> tuple[int, int] | None:
         view = self.block[:rows, : self.n_real]
