@@ -40,12 +40,11 @@ from orchestrator.cosim.stepper import (
     Failure,
     PythonStepper,
     Stepper,
-    address,
     make_stepper,
 )
 from orchestrator.cosim.system import Plan
 from orchestrator.errors import RunFault, RunStatus
-from orchestrator.fmi.unit import FmuLog, status_name
+from orchestrator.fmi.unit import FmuLog, Unit, status_name
 
 __all__ = ["Master", "Observer", "StepOutcome", "end_status", "every_kth_row"]
 
@@ -139,16 +138,21 @@ class Master:
         start time, with the values initialization set for the table inputs."""
         for lay in self.plan.layouts:
             u = lay.unit
-            for vr, sl, values, fn, call in (
-                (lay.real_out_vr, lay.real_out, self.real, u.get_real_fn, "fmi2GetReal"),
-                (lay.int_out_vr, lay.int_out, self.ints, u.get_int_fn, "fmi2GetInteger"),
-                (lay.bool_out_vr, lay.bool_out, self.ints, u.get_bool_fn, "fmi2GetBoolean"),
-            ):
+            outputs: tuple[tuple[np.ndarray, slice, np.ndarray, str], ...] = (
+                (lay.real_out_vr, lay.real_out, self.real, "GetReal"),
+                (lay.int_out_vr, lay.int_out, self.ints, "GetInteger"),
+                (lay.bool_out_vr, lay.bool_out, self.ints, "GetBoolean"),
+            )
+            for kind, (vr, sl, values, call) in enumerate(outputs):
                 if len(vr):
-                    status = fn(u.component, address(vr), len(vr), address(values, sl.start))
+                    status = u.get_outputs(kind, vr, sl.stop - sl.start, values[sl])
                     if status > fmi2Warning:
                         raise RunFault(
-                            u.name, call, self.t0, status_name(status), self.log.of(u.name)
+                            u.name,
+                            u.call(call),
+                            self.t0,
+                            u.status_name(status),
+                            self.log.of(u.name),
                         )
             if lay.real_out_scale is not None and lay.real_out_offset is not None:
                 y = self.real[lay.real_out]  # contract ports in their units, as the steps do
@@ -248,6 +252,9 @@ class Master:
             # Discard with fmi2Terminated, but the unit logged an error on the way: that is a
             # failure (pythonfmu reports a model that refused its step this way), not a stop.
             failure = Failure(res.ended_by, "fmi2DoStep", fmi2Discard)
+            if self._unit(res.ended_by).fmi_major == 3:  # terminateSimulation, maybe with OK
+                reason = "terminateSimulation after the FMU logged an error"
+                failure = Failure(res.ended_by, "fmi3DoStep", fmi2Discard, 3, reason)
             done -= 1  # the step it failed in is not a good one
         if failure is None:
             return done, None, res.ended_by
@@ -280,14 +287,19 @@ class Master:
     def call_fault(self, f: Failure, step: int) -> RunFault:
         """A call failed in step ``step``: fmi2DoStep(t) and the sets before it at t = t0 + step
         h, the gets after it at the step's end."""
-        t = self.t0 + (step + (1 if f.call.startswith("fmi2Get") else 0)) * self.h
-        return RunFault(f.unit, f.call, t, status_name(f.status), self.log.of(f.unit), f.status)
+        t = self.t0 + (step + (1 if f.call[4:].startswith("Get") else 0)) * self.h
+        reason = f.reason or status_name(f.status, f.fmi_major)
+        return RunFault(f.unit, f.call, t, reason, self.log.of(f.unit), f.status)
 
     def _value_fault(self, col: int, value: float, t: float) -> RunFault:
         """Output column ``col`` holds the non-finite ``value`` at time ``t``."""
         signal = self.plan.columns[col]
         unit = signal.split(".", 1)[0]
-        return RunFault(unit, "fmi2GetReal", t, f"{signal} is {value}", self.log.of(unit))
+        call = self._unit(unit).call("GetReal")
+        return RunFault(unit, call, t, f"{signal} is {value}", self.log.of(unit))
+
+    def _unit(self, name: str) -> Unit:
+        return next(lay.unit for lay in self.plan.layouts if lay.unit.name == name)
 
     def _first_non_finite(self, rows: int) -> tuple[int, int] | None:
         view = self.block[:rows, : self.n_real]

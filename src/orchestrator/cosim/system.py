@@ -20,7 +20,9 @@ a contract port's conversion — is one ``scale * value + offset`` per input slo
 (``real_in_scale``, ``real_in_offset``); a contract port's output conversion is one per output
 slot (``real_out_scale``, ``real_out_offset``), applied right after ``fmi2GetReal``. A unit
 with nothing to convert has ``None`` there, and the stepper copies its values exactly as it did
-before conversions existed.
+before conversions existed. FMI 3 units fill the same kinds (Float64 the Real one,
+Int32 and Boolean the int one; an array output one slot per element, ``y[1]`` ..); their other
+types are not stepped (fmi/unit.py ``unsupported``, docs/fmi3.md).
 """
 
 from __future__ import annotations
@@ -32,13 +34,13 @@ import numpy as np
 from fmpy.model_description import ModelVariable
 
 from orchestrator.cosim.tables import TableSlots, sample_feeds
-from orchestrator.fmi.unit import Unit
+from orchestrator.fmi.unit import Unit, element_names, kind_of, unsupported
 from orchestrator.scenario.conversion import Linear
 from orchestrator.scenario.model import Connection, Scenario, Signal
 from orchestrator.scenario.ports import Ports, connection_map, ports_of
 from orchestrator.scenario.tables import Feed
 
-__all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping"]
+__all__ = ["Plan", "UnitLayout", "plan_system", "step_order", "stepping", "stepped_outputs"]
 
 
 def step_order(names: list[str], edges: list[tuple[str, str]]) -> list[str]:
@@ -184,6 +186,19 @@ def _maps(maps: list[Linear]) -> tuple[np.ndarray | None, np.ndarray | None]:
     )
 
 
+def stepped_outputs(unit: Unit, ports: Ports, kind: str) -> list[ModelVariable]:
+    """The unit's outputs of ``kind`` (Real, Integer, Boolean) the loop reads, in model order and
+    the scenario's names (``ports``): every one but those of FMI 3 types it does not step."""
+    version = unit.md.fmiVersion
+    return [
+        v
+        for v in ports.variables.values()
+        if v.causality == "output"
+        and kind_of(v) == kind
+        and unsupported(v, version, "loop") is None
+    ]
+
+
 def plan_system(
     scenario: Scenario, units: dict[str, Unit], feeds: Sequence[Feed] = (), n_steps: int = 0
 ) -> Plan:
@@ -197,18 +212,16 @@ def plan_system(
     outs: dict[str, tuple[list[int], slice, list[int], slice, list[int], slice]] = {}
     out_maps: dict[str, list[Linear]] = {}
     for name in order:
-        variables = ports[name].variables.values()
-        reals = [v for v in variables if v.causality == "output" and v.type == "Real"]
-        ints = [
-            v for v in variables if v.causality == "output" and v.type in ("Integer", "Enumeration")
-        ]
-        bools = [v for v in variables if v.causality == "output" and v.type == "Boolean"]
+        u = units[name]
+        reals, ints, bools = (
+            stepped_outputs(u, ports[name], kind) for kind in ("Real", "Integer", "Boolean")
+        )
         r0 = len(real_names)
-        real_names += [f"{name}.{v.name}" for v in reals]
+        real_names += [f"{name}.{e}" for v in reals for e in element_names(v)]
         i0 = len(int_names)
-        int_names += [f"{name}.{v.name}" for v in ints]
+        int_names += [f"{name}.{e}" for v in ints for e in element_names(v)]
         b0 = len(int_names)
-        int_names += [f"{name}.{v.name}" for v in bools]
+        int_names += [f"{name}.{e}" for v in bools for e in element_names(v)]
         outs[name] = (
             [v.valueReference for v in reals],
             slice(r0, len(real_names)),
@@ -242,7 +255,7 @@ def plan_system(
             if dst.unit != name:
                 continue
             var = ports[name].variables[dst.var]
-            kind = "Integer" if var.type == "Enumeration" else var.type
+            kind = kind_of(var)
             idx = real_index[src] if kind == "Real" else int_index[src]
             inputs[kind].append((var.valueReference, idx))
             if kind == "Real":

@@ -31,11 +31,11 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from fmpy.model_description import ModelDescription
+from fmpy.model_description import ModelDescription, ModelVariable
 
 from benchphysics.cycles import is_cycle_file
 from orchestrator.errors import InputError
-from orchestrator.fmi.unit import unit_of
+from orchestrator.fmi.unit import element_names, kind_of, unit_of, unsupported
 from orchestrator.run.runner import Prepared
 from orchestrator.scenario.conversion import BASE_UNITS, UnitDef, definitions_of
 from orchestrator.scenario.model import Scenario
@@ -61,11 +61,18 @@ def _fmu_names(scenario: Scenario) -> dict[str, str]:
     return names
 
 
-def _connector(parent: ET.Element, v: Any, units: dict[str, UnitDef]) -> None:
-    c = ET.SubElement(parent, qname(SSD, "Connector"), name=v.name, kind=v.causality)
-    unit = unit_of(v) if v.type == "Real" else None
+def _connector(
+    parent: ET.Element, name: str, kind: str, v: ModelVariable, units: dict[str, UnitDef]
+) -> None:
+    c = ET.SubElement(parent, qname(SSD, "Connector"), name=name, kind=kind)
+    ssp_type = _ssp_type(v)
+    if ssp_type == "Enumeration":  # SSP requires the enumeration's name
+        declared = v.declaredType.name if v.declaredType is not None else None
+        ET.SubElement(c, qname(SSC, ssp_type), name=declared or v.name)
+        return
+    unit = unit_of(v) if ssp_type == "Real" else None
     attrs = {"unit": unit} if unit is not None and unit in units else {}
-    ET.SubElement(c, qname(SSC, "Enumeration" if v.type == "Enumeration" else v.type), attrs)
+    ET.SubElement(c, qname(SSC, ssp_type), attrs)
 
 
 def _component(
@@ -74,10 +81,11 @@ def _component(
     comp = ET.SubElement(parent, qname(SSD, "Component"), name=unit, type=FMU_TYPE, source=source)
     conns = ET.SubElement(comp, qname(SSD, "Connectors"))
     for v in md.modelVariables:
-        if v.type == "String":
-            continue
+        if kind_of(v) == "String" or unsupported(v, md.fmiVersion, "loop"):
+            continue  # not connectable (FMI 3: a type the loop does not step, docs/fmi3.md)
         if v.causality == "output" or (v.causality == "input" and v.name in fed):
-            _connector(conns, v, units)
+            for name in element_names(v):  # an FMI 3 array output: a connector per element
+                _connector(conns, name, v.causality, v, units)
 
 
 def _units(parent: ET.Element, used: dict[str, UnitDef]) -> None:
@@ -93,6 +101,17 @@ def _units(parent: ET.Element, used: dict[str, UnitDef]) -> None:
             attrs["offset"] = repr(d.offset)
         u = ET.SubElement(units, qname(SSC, "Unit"), name=name)
         ET.SubElement(u, qname(SSC, "BaseUnit"), attrs)
+
+
+def _ssp_type(v: ModelVariable) -> str:
+    """SSP 1.0's type of a variable (Real, Integer, Boolean, String, Enumeration): an FMI 3
+    Float32/64 is a Real, an FMI 3 integer type an Integer (docs/fmi3.md)."""
+    if v.type == "Enumeration":
+        return "Enumeration"
+    kind = kind_of(v)
+    if kind.startswith("Float"):
+        return "Real"
+    return "Integer" if "Int" in kind else kind
 
 
 def _ssv_value(param: ET.Element, value: Any, fmi_type: str) -> None:
@@ -120,7 +139,7 @@ def _parameter_set(prep: Prepared, ports: dict[str, Ports], cycle_value: str | N
     for name, value in values.items():
         unit, var = name.split(".", 1)
         mv = next(v for v in prep.descriptions[unit].modelVariables if v.name == var)
-        _ssv_value(ET.SubElement(params, qname(SSV, "Parameter"), name=name), value, mv.type)
+        _ssv_value(ET.SubElement(params, qname(SSV, "Parameter"), name=name), value, _ssp_type(mv))
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 

@@ -20,7 +20,7 @@ import yaml
 from fmpy.model_description import ModelDescription
 
 from orchestrator.errors import InputError, did_you_mean
-from orchestrator.fmi.unit import unit_of, variables_of
+from orchestrator.fmi.unit import kind_of, unit_of, unsupported, variables_of
 from orchestrator.scenario.conversion import UnitDef, convert, definitions_of, unit_def
 
 __all__ = [
@@ -46,7 +46,7 @@ class ContractVariable:
 class Contract:
     name: str
     description: str
-    fmi_version: str
+    fmi_versions: tuple[str, ...]  # an FMU of any of these fills the slot
     interface: str
     variables: tuple[ContractVariable, ...]
     units: Mapping[str, UnitDef] = field(default_factory=dict)
@@ -70,7 +70,7 @@ def load_contract(name: str) -> Contract:
     return Contract(
         name=data["name"],
         description=data["description"],
-        fmi_version=str(data["fmi_version"]),
+        fmi_versions=tuple(str(v) for v in data["fmi_versions"]),
         interface=data["interface"],
         variables=tuple(ContractVariable(**v) for v in data["variables"]),
         units={u: unit_def(u, base or {}) for u, base in (data.get("units") or {}).items()},
@@ -111,10 +111,10 @@ def check_contract(
     names the FMU's variable for a contract variable it calls otherwise (entries that
     :func:`check_map` refuses are left to its messages)."""
     model = md.modelName
-    if md.fmiVersion != contract.fmi_version:
+    if md.fmiVersion not in contract.fmi_versions:
         return [
             f"{model} is FMI {md.fmiVersion}; the {contract.name} contract needs FMI "
-            f"{contract.fmi_version}"
+            f"{' or '.join(contract.fmi_versions)}"
         ]
     if contract.interface == "CoSimulation" and md.coSimulation is None:
         return [f"{model} does not support co-simulation; the {contract.name} contract needs it"]
@@ -136,8 +136,10 @@ def check_contract(
         wrong = []
         if var.causality != cv.causality:
             wrong.append(f"causality {var.causality} (needs {cv.causality})")
-        if var.type != cv.type:
+        if kind_of(var) != cv.type:  # FMI 3 Float64 is a Real, Int32 an Integer
             wrong.append(f"type {var.type} (needs {cv.type})")
+        elif problem := unsupported(var, md.fmiVersion, "loop"):
+            wrong.append(f"a variable that {problem}")
         unit = unit_of(var)
         if unit is None:
             wrong.append(f"unit none declared (needs {cv.unit})")
@@ -157,7 +159,7 @@ def contract_markdown(contract: Contract) -> str:
         "",
         contract.description,
         "",
-        f"FMI {contract.fmi_version}, {contract.interface}.",
+        f"FMI {' or '.join(contract.fmi_versions)}, {contract.interface}.",
         "",
         "| name | causality | type | unit | meaning |",
         "|---|---|---|---|---|",
