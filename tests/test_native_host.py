@@ -322,15 +322,20 @@ def test_without_a_package_instantiate_fails_cleanly(
     host: Path, fmu_dir: Path, tmp_path: Path, missing: str, how: str
 ):
     if how == "bare":  # a Python with nothing installed: ModuleNotFoundError
-        env = host_env(PYTHONHOME=str(_python_without_site_packages(tmp_path / "home")))
-        del env["PYTHONPATH"]
+        # Nothing of this process's Python settings leaks in (no PYTHON* variable but the home,
+        # no user site), and the host runs in an empty folder (the interpreter's '' path).
+        env = {k: v for k, v in host_env().items() if not k.startswith("PYTHON")}
+        env["PYTHONHOME"] = str(_python_without_site_packages(tmp_path / "home"))
+        env["PYTHONNOUSERSITE"] = "1"
     else:  # installed but not importable
         front = _hiding(tmp_path / "front", missing)
         env = host_env(PYTHONPATH=f"{front}:{sysconfig.get_paths()['purelib']}")
     for name in NO_NUMPY_FMUS:
         u = unpack(fmu_dir / f"{name}.fmu", tmp_path / name)
+        empty = tmp_path / f"cwd-{name}"
+        empty.mkdir()
         proc = subprocess.run(u.command(host), capture_output=True, text=True, env=env,
-                              timeout=120)  # fmt: skip
+                              cwd=empty, timeout=120)  # fmt: skip
         assert proc.returncode == 1, f"{name}: {proc.returncode}\n{proc.stderr}"
         assert "fmi2Instantiate returned NULL" in proc.stderr, proc.stderr
         assert f"{missing} is not importable in this Python" in proc.stderr, proc.stderr
