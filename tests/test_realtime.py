@@ -123,17 +123,18 @@ def test_realtime_runs_report_their_timing(nedc_scenario, tmp_path) -> None:  # 
 def test_overrun_abort_ends_the_run_as_a_fault(nedc_scenario, tmp_path) -> None:  # type: ignore[no-untyped-def]
     from .test_integration import run
 
-    # A 20 us step: four Python FMUs cannot keep it, every step overruns.
+    # A 5 us step: four Python FMUs cannot keep it, every step overruns (a 20 us step no longer
+    # does: without limits the C kernel takes the paced steps, about 15 us each here).
     s = run(
         nedc_scenario,
         tmp_path / "out",
         "--realtime",
         "--set",
-        "step=0.00002",
+        "step=0.000005",
         "--set",
-        "stop_time=0.02",
+        "stop_time=0.005",
         "--set",
-        "record.interval=0.0002",
+        "record.interval=0.00005",
         "--set",
         "realtime.overrun=abort",
         "--set",
